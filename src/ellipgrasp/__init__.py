@@ -1,0 +1,28 @@
+"""ellipgrasp: fast force closure and grasp quality by ellipsoidal friction cones.
+
+Start with :func:`evaluate` on a :class:`Grasp`.
+"""
+
+from .cones import EllipsoidCone
+from .evaluate import METHODS, evaluate, method_options
+from .evaluation import Evaluation
+from .grasp import Grasp
+from .methods.ellipsoid import ellipsoid_force_closure, evaluate_ellipsoid, gws_ellipsoids
+from .methods.polyhedral import evaluate_polyhedral, polyhedral_epsilon, polyhedral_force_closure
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "EllipsoidCone",
+    "Evaluation",
+    "Grasp",
+    "METHODS",
+    "ellipsoid_force_closure",
+    "evaluate",
+    "evaluate_ellipsoid",
+    "evaluate_polyhedral",
+    "gws_ellipsoids",
+    "method_options",
+    "polyhedral_epsilon",
+    "polyhedral_force_closure",
+]

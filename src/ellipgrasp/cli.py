@@ -1,0 +1,95 @@
+"""Command line: ``ellipgrasp evaluate FILE``, ``ellipgrasp demo``.
+
+Only argument parsing and printing live here; everything is reachable from Python.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+from .evaluate import evaluate
+from .grasp_io import read_grasps
+from .tables import text_table
+
+
+def _evaluate_command(args: argparse.Namespace) -> int:
+    grasps = read_grasps(args.file)
+    options = {}
+    if args.method == "ellipsoid":
+        options.update(cone=args.cone, space=args.space, confocal=args.confocal)
+    else:
+        options.update(sides=args.sides, norm=args.norm, space=args.space, test=args.test)
+    results = []
+    for name, grasp in grasps:
+        ev = evaluate(grasp, args.method, **options)
+        results.append((name, grasp, ev))
+    if args.format == "json":
+        out = {
+            "method": args.method,
+            "options": results[0][2].options,
+            "grasps": [{"name": name, "contacts": g.contact_count, **ev.summary()} for name, g, ev in results],
+        }
+        for item in out["grasps"]:
+            item.pop("method", None)
+        print(json.dumps(out, indent=2))
+        return 0
+    extra = ["d1", "d2", "distance"] if args.method == "ellipsoid" else []
+    headers = ["grasp", "contacts", "force closure", "quality"] + extra
+    rows = []
+    for name, grasp, ev in results:
+        for index in _indices(ev.force_closure.shape):
+            row = [name + (f"[{','.join(map(str, index))}]" if index else ""), grasp.contact_count,
+                   bool(ev.force_closure[index]), float(ev.quality[index])]
+            row += [float(getattr(ev, key)[index]) for key in extra]
+            rows.append(row)
+    print(f"method: {args.method}  options: {results[0][2].options}")
+    print(text_table(headers, rows))
+    return 0
+
+
+def _indices(shape):
+    import itertools
+
+    return list(itertools.product(*(range(n) for n in shape))) if shape else [()]
+
+
+def _demo_command(args: argparse.Namespace) -> int:
+    from .demo import demo_report
+
+    print(demo_report(seed=args.seed))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ellipgrasp", description="Force closure and grasp quality by ellipsoidal friction cones.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    ev = commands.add_parser("evaluate", help="judge the grasps of a JSON file")
+    ev.add_argument("file", help="JSON file of grasps (see the README)")
+    ev.add_argument("--method", choices=["ellipsoid", "polyhedral"], default="ellipsoid")
+    ev.add_argument("--format", choices=["table", "json"], default="table")
+    ev.add_argument("--space", choices=["wrench", "force"], default="wrench")
+    ev.add_argument("--cone", choices=["paper", "single"], default="paper", help="ellipsoid cone model")
+    ev.add_argument("--confocal", choices=["exact", "paper"], default="exact", help="d2's confocal root")
+    ev.add_argument("--sides", type=int, default=6, help="pyramid sides (polyhedral)")
+    ev.add_argument("--norm", choices=["linf", "l1"], default="linf", help="GWS kind (polyhedral)")
+    ev.add_argument("--test", choices=["hull", "lp"], default="hull", help="force-closure test (polyhedral)")
+    ev.set_defaults(run=_evaluate_command)
+
+    demo = commands.add_parser("demo", help="grasps on a built-in shape, both methods, timings")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.set_defaults(run=_demo_command)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except ValueError as error:
+        print(f"ellipgrasp: error: {error}", file=sys.stderr)
+        return 2

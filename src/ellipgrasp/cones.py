@@ -1,0 +1,184 @@
+"""Friction-cone models: lists of ellipsoids (the paper's method) and pyramids (the baseline).
+
+An ellipsoid of a cone model is a triple (offset o, tangential semi-axis a, normal semi-axis c) in
+force units: centre ``o n``, shape ``Q = U diag(a^2, a^2, c^2) U^T`` and set
+``{f : (f - o n)^T Q^-1 (f - o n) <= 1}`` (paper Eq. 4 with S = Q^-1 in the contact frame).
+The common set of a model's ellipsoids approximates the truncated cone
+``|f_t| <= friction f_n, min_force <= f_n <= max_force``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .grasp import Grasp
+
+CONE_NAMES = ("paper", "single")
+
+
+@dataclass(frozen=True)
+class EllipsoidCone:
+    """A list of ellipsoids per contact; their common set models the friction cone.
+
+    Parameters
+    ----------
+    name : ``"paper"`` (Eqs. 15-16, two ellipsoids), ``"single"`` (Eq. 4, one ellipsoid), or
+        ``"custom"`` (the fixed ``ellipsoids`` below, the same for every contact).
+    ellipsoids : tuple of (offset, tangential, normal) triples in force units, for ``"custom"``.
+    """
+
+    name: str = "paper"
+    ellipsoids: tuple[tuple[float, float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.name not in CONE_NAMES + ("custom",):
+            raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {self.name!r}.")
+        if self.name == "custom":
+            triples = np.asarray(self.ellipsoids, dtype=np.float64) if len(self.ellipsoids) else np.zeros((0, 3))
+            if triples.ndim != 2 or triples.shape[1] != 3 or len(triples) == 0:
+                raise ValueError(
+                    f"cone must be a non-empty list of (offset, tangential, normal) triples; got shape {triples.shape}."
+                )
+            if not np.all(np.isfinite(triples)):
+                raise ValueError("cone must hold finite (offset, tangential, normal) values; got NaN or inf.")
+            if np.any(triples[:, 1:] <= 0.0):
+                raise ValueError("cone semi-axes (tangential, normal) must be > 0; got a value <= 0.")
+
+    @property
+    def count(self) -> int:
+        """k, the number of ellipsoids per contact."""
+        return {"paper": 2, "single": 1}.get(self.name, len(self.ellipsoids))
+
+    def parameters(self, friction: np.ndarray, max_force: np.ndarray, min_force: np.ndarray, dim: int = 3):
+        """Offsets and semi-axes of every contact's ellipsoids.
+
+        Parameters
+        ----------
+        friction, max_force, min_force : (..., m) float arrays.
+        dim : 3 for spatial contacts, 2 for planar ones (changes only the ``"single"`` model).
+
+        Returns
+        -------
+        offset, tangential, normal : three (..., m, k) float arrays (force units).
+        """
+        mu, fmax, fmin = np.broadcast_arrays(friction, max_force, min_force)
+        if self.name == "paper":
+            # S1: centre fmax, tangent to the cone's side at f_n = fmax/2 (Eq. 15).
+            # S2: centre fmax/2, tangent to the planes f_n = 0 and f_n = fmax (Eq. 16).
+            offset = np.stack([fmax, fmax / 2], axis=-1)
+            tangential = np.stack([mu * fmax / np.sqrt(2.0), fmax], axis=-1)
+            normal = np.stack([fmax / np.sqrt(2.0), fmax / 2], axis=-1)
+        elif self.name == "single":
+            offset, tangential, normal = inscribed_ellipsoid(mu, fmax, fmin, dim)
+            offset, tangential, normal = offset[..., None], tangential[..., None], normal[..., None]
+        else:
+            triples = np.asarray(self.ellipsoids, dtype=np.float64)
+            shape = mu.shape + (len(triples),)
+            offset, tangential, normal = (np.broadcast_to(triples[:, q], shape) for q in range(3))
+        return offset, tangential, normal
+
+
+def inscribed_ellipsoid(friction: np.ndarray, max_force: np.ndarray, min_force: np.ndarray, dim: int = 3):
+    """The largest ellipsoid of revolution inside the truncated cone (the ``"single"`` model).
+
+    It touches the top plane ``f_n = max_force`` and the cone's side (``a^2 + mu^2 c^2 = mu^2 o^2``).
+    Its volume ``a^(d-1) c`` is largest at ``c = max_force / 4`` in space (``/ 3`` in the plane),
+    which gives ``o = 3/4 max_force, a = mu max_force / sqrt 2`` for ``min_force = 0``; a larger
+    ``min_force`` caps c at ``(max_force - min_force) / 2``.
+
+    Returns
+    -------
+    offset, tangential, normal : (..., m) float arrays.
+    """
+    c = np.minimum(max_force / (4.0 if dim == 3 else 3.0), (max_force - min_force) / 2.0)
+    o = max_force - c
+    a = friction * np.sqrt(np.maximum(o * o - c * c, 0.0))
+    return o, a, c
+
+
+def resolve_cone(cone: Any) -> EllipsoidCone:
+    """Accept ``"paper"``, ``"single"``, an :class:`EllipsoidCone`, or a list of triples."""
+    if isinstance(cone, EllipsoidCone):
+        return cone
+    if isinstance(cone, str):
+        if cone not in CONE_NAMES:
+            raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {cone!r}.")
+        return EllipsoidCone(cone)
+    if isinstance(cone, Sequence) or isinstance(cone, np.ndarray):
+        try:
+            triples = tuple(tuple(float(x) for x in row) for row in cone)
+        except (TypeError, ValueError):
+            raise ValueError("cone must be a list of (offset, tangential, normal) triples of numbers.") from None
+        return EllipsoidCone("custom", triples)
+    raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {type(cone).__name__}.")
+
+
+def contact_ellipsoids(grasp: Grasp, cone: EllipsoidCone):
+    """Every contact's ellipsoids in world coordinates.
+
+    Returns
+    -------
+    centers : (..., m, k, d) float, ``o n``.
+    shapes : (..., m, k, d, d) float, ``Q = U diag(a^2, .., c^2) U^T`` (force units squared).
+    """
+    offset, tangential, normal = cone.parameters(grasp.friction, grasp.max_force, grasp.min_force, grasp.dim)
+    U = grasp.frames  # (..., m, d, d), columns [t.., n]
+    d = grasp.dim
+    axes2 = np.stack([tangential**2] * (d - 1) + [normal**2], axis=-1)  # (..., m, k, d)
+    shapes = np.einsum("...ij,...kj,...lj->...kil", U, axes2, U)
+    centers = offset[..., None] * grasp.normals[..., None, :]
+    return centers, shapes
+
+
+def ellipsoid_support(centers: np.ndarray, shapes: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Support function ``h(u) = u.c + sqrt(u^T Q u)`` of ellipsoids (..., d) / (..., d, d)."""
+    quad = np.einsum("...i,...ij,...j->...", directions, shapes, directions)
+    return np.sum(directions * centers, axis=-1) + np.sqrt(np.maximum(quad, 0.0))
+
+
+# ---------------------------------------------------------------------- pyramids (GUIDE section 3)
+def pyramid_edges(grasp: Grasp, sides: int = 6, circumscribed: bool = False) -> np.ndarray:
+    """Edge directions of each contact's friction pyramid, with normal component 1.
+
+    ``e_k = n + mu (cos th_k t1 + sin th_k t2)``, ``th_k = 2 pi k / sides``. The inscribed pyramid
+    (default) lies inside the circular cone; ``circumscribed=True`` scales mu by
+    ``1 / cos(pi / sides)`` so that the cone lies inside. A planar cone is exactly its two edges
+    ``n +- mu t``; ``sides`` is then ignored.
+
+    Returns
+    -------
+    (..., m, sides, d) float array (sides = 2 for planar grasps).
+    """
+    mu = grasp.friction[..., None, None]  # (..., m, 1, 1)
+    n = grasp.normals[..., None, :]
+    if grasp.dim == 2:
+        t = grasp.tangents[..., None, :]
+        sign = np.array([1.0, -1.0])[:, None]
+        return n + mu * sign * t
+    if circumscribed:
+        mu = mu / np.cos(np.pi / sides)
+    theta = 2.0 * np.pi * np.arange(sides) / sides
+    U = grasp.frames
+    t1, t2 = U[..., :, 0][..., None, :], U[..., :, 1][..., None, :]
+    return n + mu * (np.cos(theta)[:, None] * t1 + np.sin(theta)[:, None] * t2)
+
+
+def pyramid_vertices(grasp: Grasp, sides: int = 6, circumscribed: bool = False) -> np.ndarray:
+    """Vertices of each contact's truncated pyramid ``conv{min_force e_k, max_force e_k}``.
+
+    With every ``min_force == 0`` the bottom collapses to the apex, the zero force, listed once
+    first; otherwise each edge contributes its two ends.
+
+    Returns
+    -------
+    (..., m, V, d) float array, V = sides + 1 or 2 sides.
+    """
+    edges = pyramid_edges(grasp, sides, circumscribed)
+    top = grasp.max_force[..., None, None] * edges
+    if np.all(grasp.min_force == 0.0):
+        apex = np.zeros(edges.shape[:-2] + (1, edges.shape[-1]))
+        return np.concatenate([apex, top], axis=-2)
+    return np.concatenate([grasp.min_force[..., None, None] * edges, top], axis=-2)

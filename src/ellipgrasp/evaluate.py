@@ -1,0 +1,55 @@
+"""One entry point for every way of judging a grasp."""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any, Callable
+
+from .evaluation import Evaluation
+from .grasp import Grasp
+from .methods.ellipsoid import evaluate_ellipsoid
+from .methods.polyhedral import evaluate_polyhedral
+
+#: Method name -> function(grasp, **options) -> Evaluation.
+METHODS: dict[str, Callable[..., Evaluation]] = {
+    "ellipsoid": evaluate_ellipsoid,
+    "polyhedral": evaluate_polyhedral,
+}
+
+
+def method_options(method: str) -> dict[str, Any]:
+    """The options a method takes, with their defaults."""
+    if method not in METHODS:
+        listed = " | ".join(repr(name) for name in METHODS)
+        raise ValueError(f"method must be one of {listed}; got {method!r}.")
+    parameters = list(inspect.signature(METHODS[method]).parameters.values())[1:]
+    return {p.name: p.default for p in parameters}
+
+
+def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluation:
+    """Judge grasps: force closure and quality by the chosen method.
+
+    Parameters
+    ----------
+    grasp : Grasp
+        One grasp or a batch (leading dimensions).
+    method : ``"ellipsoid"`` (the paper's method, default) or ``"polyhedral"`` (qhull baseline).
+    **options
+        The method's options. ``"ellipsoid"``: ``cone="paper" | "single" | [(offset, tangential,
+        normal), ...]``, ``space="wrench" | "force"``, ``confocal="exact" | "paper"``.
+        ``"polyhedral"``: ``sides=6``, ``norm="linf" | "l1"``, ``space``, ``test="hull" | "lp"``,
+        ``circumscribed=False``.
+
+    Returns
+    -------
+    Evaluation with ``force_closure`` (bool, batch shape), ``quality`` (float, batch shape; d_min
+    or epsilon) and the method's extras.
+    """
+    allowed = method_options(method)
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        listed = ", ".join(allowed)
+        raise ValueError(f"option {unknown[0]!r} is not an option of method {method!r}; expected one of: {listed}.")
+    if not isinstance(grasp, Grasp):
+        raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
+    return METHODS[method](grasp, **options)

@@ -1,0 +1,256 @@
+"""The validated description of one grasp or a batch of grasps.
+
+Conventions (GUIDE section 1): normals point *into* the object, the direction in which a finger
+pushes; points are taken relative to ``center`` (the wrench reference point); the wrench of a
+contact force f at p is ``[f, torque_scale * (p x f)]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._validate import as_float_array, broadcast_or_raise, require_finite
+
+#: Normals whose length differs from 1 by more than this are rejected rather than renormalised.
+NORMAL_LENGTH_TOLERANCE = 1e-6
+
+
+def _unit_rows(vectors: np.ndarray, name: str) -> np.ndarray:
+    """Renormalise near-unit vectors on the last axis; reject zero or far-from-unit ones."""
+    length = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    if np.any(length == 0.0):
+        raise ValueError(f"{name} must be non-zero vectors; got a zero vector.")
+    if np.any(np.abs(length - 1.0) > NORMAL_LENGTH_TOLERANCE):
+        worst = float(np.max(np.abs(length - 1.0)))
+        raise ValueError(f"{name} must be unit vectors (within {NORMAL_LENGTH_TOLERANCE:g}); got a length off by {worst:.3g}.")
+    return vectors / length
+
+
+def default_tangents(normals: np.ndarray) -> np.ndarray:
+    """First tangent t1 for each unit normal, by a fixed rule.
+
+    The coordinate axis least aligned with n (the first one on ties) is projected onto the tangent
+    plane and normalised: ``t1 = normalise(e - (e . n) n)``. Deterministic and continuous away from
+    the ties.
+
+    Parameters
+    ----------
+    normals : (..., 3) float array of unit vectors.
+
+    Returns
+    -------
+    (..., 3) float array of unit vectors orthogonal to ``normals``.
+    """
+    axis = np.argmin(np.abs(normals), axis=-1)
+    e = np.zeros_like(normals)
+    np.put_along_axis(e, axis[..., None], 1.0, axis=-1)
+    t1 = e - np.sum(e * normals, axis=-1, keepdims=True) * normals
+    return t1 / np.linalg.norm(t1, axis=-1, keepdims=True)
+
+
+@dataclass(frozen=True, init=False, eq=False)
+class Grasp:
+    """m point contacts with friction, for one grasp or a batch.
+
+    Parameters
+    ----------
+    points : (..., m, 3) or (..., m, 2) float
+        Contact positions (length units). Planar grasps use 2-D arrays.
+    normals : same shape as ``points``
+        Inward unit normals (into the object). Lengths within 1e-6 of 1 are renormalised.
+    friction : float or (..., m)
+        Coulomb friction coefficient, > 0.
+    max_force, min_force : float or (..., m)
+        Bounds of the normal force (force units), ``0 <= min_force < max_force``.
+    torque_scale : float or (...)
+        The paper's gamma (1 / length) multiplying the torque rows of the wrench.
+    center : (..., d) float, optional
+        Wrench reference point, subtracted from ``points``; the origin by default.
+    tangents : (..., m, 3) float, optional
+        Each contact's first tangent t1 (spatial grasps only); it is projected onto the tangent
+        plane and normalised, and ``t2 = n x t1``. Without it :func:`default_tangents` picks t1.
+
+    All arrays broadcast against each other; the batch shape is the broadcast of their leading
+    dimensions. Everything is stored as read-only float64 arrays of the full batch shape.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    friction: np.ndarray
+    max_force: np.ndarray
+    min_force: np.ndarray
+    torque_scale: np.ndarray
+    center: np.ndarray
+    tangents: np.ndarray
+
+    def __init__(
+        self,
+        points: Any,
+        normals: Any,
+        friction: Any,
+        max_force: Any = 1.0,
+        min_force: Any = 0.0,
+        torque_scale: Any = 1.0,
+        center: Any = None,
+        tangents: Any = None,
+    ) -> None:
+        points = as_float_array(points, "points")
+        normals = as_float_array(normals, "normals")
+        if points.ndim < 2 or points.shape[-1] not in (2, 3):
+            raise ValueError(f"points must have shape (..., m, 3) or (..., m, 2); got {points.shape}.")
+        dim = points.shape[-1]
+        if normals.ndim < 2 or normals.shape[-1] != dim:
+            raise ValueError(f"normals must have shape (..., m, {dim}) like points; got {normals.shape}.")
+        if normals.shape[-2] != points.shape[-2]:
+            raise ValueError(
+                f"normals must have the same number of contacts m as points ({points.shape[-2]}); got {normals.shape}."
+            )
+        m = points.shape[-2]
+        if m < 1:
+            raise ValueError(f"points must hold at least one contact; got shape {points.shape}.")
+        require_finite(points, "points")
+        require_finite(normals, "normals")
+
+        extras = {}
+        for name, value in (("friction", friction), ("max_force", max_force), ("min_force", min_force)):
+            array = as_float_array(value, name)
+            require_finite(array, name)
+            extras[name] = array
+        gamma = as_float_array(torque_scale, "torque_scale")
+        require_finite(gamma, "torque_scale")
+        ref = np.zeros(dim) if center is None else as_float_array(center, "center")
+        if ref.ndim < 1 or ref.shape[-1] != dim:
+            raise ValueError(f"center must have shape (..., {dim}); got {ref.shape}.")
+        require_finite(ref, "center")
+        t1 = None
+        if tangents is not None:
+            if dim != 3:
+                raise ValueError("tangents must be None for planar grasps; a planar contact has one tangent.")
+            t1 = as_float_array(tangents, "tangents")
+            if t1.ndim < 2 or t1.shape[-1] != 3 or t1.shape[-2] != m:
+                raise ValueError(f"tangents must have shape (..., {m}, 3); got {t1.shape}.")
+            require_finite(t1, "tangents")
+
+        try:
+            batch = np.broadcast_shapes(
+                points.shape[:-2],
+                normals.shape[:-2],
+                *(a.shape[:-1] if a.ndim else () for a in extras.values()),
+                gamma.shape,
+                ref.shape[:-1],
+                () if t1 is None else t1.shape[:-2],
+            )
+        except ValueError:
+            raise ValueError(
+                "points, normals, friction, max_force, min_force, torque_scale, center and tangents must have "
+                f"broadcastable batch shapes; got points {points.shape}, normals {normals.shape}."
+            ) from None
+
+        points = broadcast_or_raise(points, batch + (m, dim), "points", "shape")
+        normals = _unit_rows(broadcast_or_raise(normals, batch + (m, dim), "normals", "shape"), "normals")
+        per_contact = {
+            name: broadcast_or_raise(array, batch + (m,), name, "shape (..., m) =") for name, array in extras.items()
+        }
+        if np.any(per_contact["friction"] <= 0.0):
+            raise ValueError("friction must be > 0; got a value <= 0.")
+        if np.any(per_contact["min_force"] < 0.0):
+            raise ValueError("min_force must be >= 0; got a negative value.")
+        if np.any(per_contact["max_force"] <= per_contact["min_force"]):
+            raise ValueError("max_force must be > min_force; got max_force <= min_force.")
+        gamma = broadcast_or_raise(gamma, batch, "torque_scale", "the batch shape")
+        if np.any(gamma <= 0.0):
+            raise ValueError("torque_scale must be > 0; got a value <= 0.")
+        ref = broadcast_or_raise(ref, batch + (dim,), "center", "shape")
+
+        if dim == 3:
+            if t1 is None:
+                t1 = default_tangents(normals)
+            else:
+                t1 = broadcast_or_raise(t1, batch + (m, 3), "tangents", "shape")
+                t1 = t1 - np.sum(t1 * normals, axis=-1, keepdims=True) * normals
+                length = np.linalg.norm(t1, axis=-1, keepdims=True)
+                if np.any(length < 1e-9):
+                    raise ValueError("tangents must not be parallel to normals; got a tangent along its normal.")
+                t1 = t1 / length
+        else:
+            t1 = np.stack([-normals[..., 1], normals[..., 0]], axis=-1)
+
+        for name, value in (
+            ("points", points),
+            ("normals", normals),
+            *per_contact.items(),
+            ("torque_scale", gamma),
+            ("center", ref),
+            ("tangents", t1),
+        ):
+            array = np.array(value, dtype=np.float64)  # own, contiguous copy
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+
+    # ------------------------------------------------------------------ shape facts
+    @property
+    def dim(self) -> int:
+        """Space of the contacts: 3 (spatial) or 2 (planar)."""
+        return self.points.shape[-1]
+
+    @property
+    def contact_count(self) -> int:
+        """m, the number of contacts per grasp."""
+        return self.points.shape[-2]
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """Leading batch dimensions (``()`` for one grasp)."""
+        return self.points.shape[:-2]
+
+    @property
+    def size(self) -> int:
+        """Number of grasps in the batch."""
+        return int(np.prod(self.batch_shape, dtype=np.int64))
+
+    # ------------------------------------------------------------------ derived geometry
+    @property
+    def relative_points(self) -> np.ndarray:
+        """(..., m, d) contact positions relative to ``center``."""
+        return self.points - self.center[..., None, :]
+
+    @property
+    def frames(self) -> np.ndarray:
+        """(..., m, d, d) contact frames U_i with columns [t1, t2, n] (spatial) or [t, n] (planar)."""
+        if self.dim == 3:
+            t2 = np.cross(self.normals, self.tangents)
+            return np.stack([self.tangents, t2, self.normals], axis=-1)
+        return np.stack([self.tangents, self.normals], axis=-1)
+
+    def reshape(self, *shape: int) -> "Grasp":
+        """The same grasps with another batch shape."""
+        if len(shape) == 1 and isinstance(shape[0], tuple):
+            shape = shape[0]
+        return self._map(lambda a, tail: a.reshape(tuple(shape) + a.shape[a.ndim - tail :]))
+
+    def __getitem__(self, index: Any) -> "Grasp":
+        """Index the batch dimensions: ``grasp[3]``, ``grasp[mask]``, ``grasp[:10]``."""
+        if not self.batch_shape:
+            raise IndexError("a single grasp has no batch dimension to index.")
+        return self._map(lambda a, tail: a[index])
+
+    def _map(self, fn) -> "Grasp":
+        tails = {
+            "points": 2,
+            "normals": 2,
+            "friction": 1,
+            "max_force": 1,
+            "min_force": 1,
+            "torque_scale": 0,
+            "center": 1,
+        }
+        new = {name: fn(getattr(self, name), tail) for name, tail in tails.items()}
+        tangents = fn(self.tangents, 2) if self.dim == 3 else None
+        return Grasp(tangents=tangents, **new)
+
+    def __repr__(self) -> str:
+        kind = "spatial" if self.dim == 3 else "planar"
+        return f"Grasp({kind}, contacts={self.contact_count}, batch_shape={self.batch_shape})"

@@ -1,0 +1,108 @@
+"""Meshes (trimesh): loading, the wrench reference point, the torque scale, and contact sampling.
+
+Contacts sampled here follow the GUIDE: the reference point is the centre of mass (the hull's
+centroid when the mesh is not watertight), the torque scale is 1 / (largest distance from it to a
+vertex), and trimesh's outward face normals are flipped into inward contact normals.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from ._validate import require_positive_int
+from .grasp import Grasp
+
+
+@dataclass(frozen=True)
+class MeshObject:
+    """A mesh with the reference point and torque scale its grasps use.
+
+    Attributes
+    ----------
+    mesh : trimesh.Trimesh
+    center : (3,) float, the wrench reference point (length units of the mesh).
+    torque_scale : float, 1 / (largest distance from ``center`` to a vertex).
+    watertight : bool, whether ``center`` is the true centre of mass.
+    name : str
+    """
+
+    mesh: trimesh.Trimesh
+    center: np.ndarray
+    torque_scale: float
+    watertight: bool
+    name: str = "mesh"
+
+
+def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
+    """Wrap a trimesh mesh with its reference point and torque scale."""
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ValueError("mesh must be a trimesh.Trimesh with at least one face.")
+    watertight = bool(mesh.is_watertight)
+    if watertight:
+        center = np.asarray(mesh.center_mass, dtype=np.float64)
+    else:
+        warnings.warn(f"{name} is not watertight: using the centroid of its convex hull as the reference point.", stacklevel=2)
+        center = np.asarray(mesh.convex_hull.centroid, dtype=np.float64)
+    radius = float(np.max(np.linalg.norm(mesh.vertices - center, axis=1)))
+    if not np.isfinite(radius) or radius <= 0.0:
+        raise ValueError(f"mesh {name} must have vertices away from its centre; got a degenerate mesh.")
+    return MeshObject(mesh, center, 1.0 / radius, watertight, name)
+
+
+def load_mesh(path: str | os.PathLike) -> MeshObject:
+    """Load any mesh file trimesh reads (OBJ, STL, PLY, GLB, ...), merged into one mesh."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"mesh must be a readable mesh file; got {path!r}, which does not exist.")
+    try:
+        loaded = trimesh.load(path, force="mesh")
+    except Exception as error:  # trimesh raises many kinds
+        raise ValueError(f"mesh must be a readable mesh file; could not read {path!r}: {error}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise ValueError(f"mesh must be a readable mesh file with faces; {path!r} holds none.")
+    return mesh_object(loaded, os.path.basename(path))
+
+
+def facet_grasps(
+    obj: MeshObject,
+    fingers: int,
+    count: int,
+    friction: float = 0.5,
+    max_force: float = 1.0,
+    min_force: float = 0.0,
+    seed: int | None = 0,
+) -> Grasp:
+    """Random grasps at facet centroids, as in the paper's 3-D study.
+
+    Each grasp picks ``fingers`` distinct faces uniformly; the contact is the face centroid and the
+    normal the inward face normal.
+
+    Returns
+    -------
+    Grasp with batch shape (count,), ``center`` and ``torque_scale`` from ``obj``.
+    """
+    fingers = require_positive_int(fingers, "fingers")
+    count = require_positive_int(count, "count")
+    faces = len(obj.mesh.faces)
+    if fingers > faces:
+        raise ValueError(f"fingers must be at most the number of faces ({faces}); got {fingers}.")
+    rng = np.random.default_rng(seed)
+    # distinct faces per grasp: argsort of random keys is exact and vectorised
+    if faces <= 4096:
+        chosen = np.argsort(rng.random((count, faces)), axis=1)[:, :fingers]
+    else:
+        chosen = np.stack([rng.choice(faces, size=fingers, replace=False) for _ in range(count)])
+    points = obj.mesh.triangles_center[chosen]
+    normals = -obj.mesh.face_normals[chosen]
+    return Grasp(points, normals, friction, max_force, min_force, obj.torque_scale, obj.center)
+
+
+def demo_object() -> MeshObject:
+    """The built-in default shape: a capsule from ``trimesh.creation`` (no downloaded files)."""
+    mesh = trimesh.creation.capsule(height=0.1, radius=0.04, count=[16, 16])
+    return mesh_object(mesh, "capsule (trimesh.creation, r=0.04, h=0.1)")

@@ -1,0 +1,262 @@
+"""The paper's method: ellipsoidal friction cones and their grasp wrench space (Eqs. 4-32).
+
+Contact i's cone model is a list of k ellipsoids (centre o n_i, shape Q_ik, see ``cones``). In
+wrench space each maps to centre ``c_ik = G_i o_ik n_i`` and shape ``M_ik = G_i Q_ik G_i^T``. A
+combination j picks one ellipsoid per contact; its GWS ellipsoid (Eqs. 13, 21) is
+
+    (w - c_j)^T A_j (w - c_j) <= m,   c_j = sum_i c_{i,k_i},   A_j^-1 = sum_i M_{i,k_i}
+
+and the GWS is the common set of all k^m of them (Eq. 22). Force closure: ``e_j = c_j^T A_j c_j
+< m`` for every j. Quality: d_min (Eq. 32) of d1 (homothetic, Eqs. 24-27) and d2 (confocal, Eqs.
+28-31); also the exact Euclidean distance to each boundary, whose minimum is the exact distance
+to the boundary of the common set when the origin is inside it.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from .._validate import require_choice
+from ..cones import EllipsoidCone, contact_ellipsoids, resolve_cone
+from ..evaluation import Evaluation
+from ..grasp import Grasp
+from ..wrench import grasp_maps
+from ._roots import confocal_gap, ellipsoid_distance
+
+CONFOCAL_ROOTS = ("exact", "paper")
+#: A combination whose smallest eigenvalue of A^-1 is below this share of the largest is flat.
+FLAT_TOLERANCE = 1e-10
+#: Grasp-combination-entries per chunk of the batched computation (bounds the memory).
+_CHUNK_ENTRIES = 2_000_000
+
+
+def combinations(contact_count: int, ellipsoid_count: int) -> np.ndarray:
+    """(k^m, m) int array: row j lists the ellipsoid k_i each contact uses in combination j.
+
+    The order is lexicographic, so combination 0 uses every contact's first ellipsoid (the
+    paper model's side ellipsoid S1, the most selective one, tried first for early rejection).
+    """
+    rows = itertools.product(range(ellipsoid_count), repeat=contact_count)
+    return np.array(list(rows), dtype=np.intp).reshape(-1, contact_count)
+
+
+def contact_terms(grasp: Grasp, cone: EllipsoidCone, space: str = "wrench"):
+    """Per-contact, per-ellipsoid wrench-space centres and shapes.
+
+    Returns
+    -------
+    centers : (..., m, k, D) float, ``G_i o_ik n_i``.
+    shapes : (..., m, k, D, D) float, ``G_i Q_ik G_i^T``.
+    """
+    force_centers, force_shapes = contact_ellipsoids(grasp, cone)  # (..., m, k, d), (..., m, k, d, d)
+    G = grasp_maps(grasp, space)[..., None, :, :]  # (..., m, 1, D, d)
+    centers = np.einsum("...ij,...j->...i", G, force_centers)
+    shapes = G @ force_shapes @ np.swapaxes(G, -1, -2)
+    return centers, shapes
+
+
+def gws_ellipsoids(grasp: Grasp, cone="paper", space: str = "wrench"):
+    """The k^m GWS ellipsoids of each grasp (Eqs. 13, 17-21).
+
+    Returns
+    -------
+    centers : (..., J, D) float, c_j.
+    inverse_shapes : (..., J, D, D) float, A_j^-1 = G T_j^-1 G^T.
+    combos : (J, m) int, see :func:`combinations`.
+    """
+    cone = resolve_cone(cone)
+    centers, shapes = contact_terms(grasp, cone, space)
+    combos = combinations(grasp.contact_count, cone.count)
+    return _combine(centers, shapes, combos) + (combos,)
+
+
+def _combine(centers: np.ndarray, shapes: np.ndarray, combos: np.ndarray):
+    m = combos.shape[1]
+    idx = np.arange(m)
+    c = centers[..., idx, combos, :].sum(axis=-2)  # (..., J, D)
+    A_inv = shapes[..., idx, combos, :, :].sum(axis=-3)  # (..., J, D, D)
+    return c, A_inv
+
+
+def _eigen_terms(A_inv: np.ndarray, c: np.ndarray):
+    """Eigen-decomposition of A^-1 and the quantities every measure needs.
+
+    Returns mu (ascending eigenvalues of A^-1), lam (eigenvalues of A; 0 on a flat combination's
+    null directions), g (= V^T c), flat (bool), g_null2 (squared off-range part of c).
+    """
+    mu, V = np.linalg.eigh(A_inv)
+    g = np.einsum("...ki,...k->...i", V, c)
+    mu_max = mu[..., -1:]
+    in_range = mu > FLAT_TOLERANCE * mu_max
+    flat = ~np.all(in_range, axis=-1) | (mu_max[..., 0] <= 0.0)
+    with np.errstate(divide="ignore"):
+        lam = np.where(in_range, 1.0 / np.where(in_range, mu, 1.0), 0.0)
+    g_null2 = np.sum(np.where(in_range, 0.0, g * g), axis=-1)
+    return mu, lam, g, flat, g_null2
+
+
+def _line_distance(lam, g, h, e, m, fallback):
+    """Signed distance from the origin to the boundary along direction h (eigenbasis).
+
+    The line ``w = d h`` meets ``(w - c)^T A (w - c) = m`` where
+    ``(h^T A h) d^2 - 2 (c^T A h) d + (e - m) = 0`` (Eq. 27); the nearer root's distance is
+    ``(sqrt(b^2 + a (m - e)) - b) / a``, positive inside. Where the line misses, ``-fallback``.
+    """
+    h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+    a = np.sum(lam * h * h, axis=-1)
+    b = np.sum(lam * g * h, axis=-1)
+    disc = b * b + a * (m - e)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d = (np.sqrt(np.maximum(disc, 0.0)) - b) / a
+    return np.where(disc >= 0.0, d, -fallback)
+
+
+def _measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):
+    """e, d1, d2 and the signed exact distance of each GWS ellipsoid; arrays (..., J)."""
+    mu, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+    D = mu.shape[-1]
+    e_range = np.sum(lam * g * g, axis=-1)
+    e = np.where(flat & (g_null2 > 0.0), np.inf, e_range)
+
+    distance = ellipsoid_distance(lam, g, m)
+    signed = np.where(e < m, distance, -distance)
+    # Flat combination: minus the distance to the flat solid ellipsoid (0 when the origin is in it).
+    off = np.sqrt(g_null2 + np.where(e_range > m, distance, 0.0) ** 2)
+    signed = np.where(flat, -off, signed)
+
+    # Direction of the homothetic ellipsoid's normal at the origin, A c (Eq. 25).
+    h1 = lam * g
+    zero_g = np.all(h1 == 0.0, axis=-1)
+    shortest = np.zeros_like(g)
+    np.put_along_axis(shortest, np.argmax(lam, axis=-1)[..., None], 1.0, axis=-1)
+    h1 = np.where(zero_g[..., None], shortest, h1)
+    safe_e = e_range
+    d1 = _line_distance(lam, g, h1, safe_e, m, np.abs(signed))
+
+    # Confocal ellipsoid through the origin (Eqs. 28-31): A2 = V diag(1 / (mu - s)) V^T. Its normal
+    # at the origin, A2 c, is computed as x A2 c with x = min(mu) - s, which stays finite when the
+    # root sits next to min(mu).
+    safe_mu = np.where(flat[..., None], 1.0, mu)
+    gap = safe_mu - safe_mu[..., :1]
+    x = confocal_gap(safe_mu, g, np.full(e.shape, float(m)))[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h2 = np.where(g != 0.0, g * x / (gap + x), 0.0)
+        if confocal == "paper" and D > 3:
+            keep = m - np.sum((g * g / safe_mu)[..., 3:], axis=-1)
+            use3 = keep > 0.0  # Eq. 31 has no root on the valid branch otherwise: keep the exact one
+            x3 = confocal_gap(safe_mu[..., :3], g[..., :3], np.where(use3, keep, 1.0))[..., None]
+            h3 = np.concatenate([g[..., :3] * x3 / (gap[..., :3] + x3), g[..., 3:] * x3 / safe_mu[..., 3:]], axis=-1)
+            h3 = np.where(g != 0.0, h3, 0.0)
+            x = np.where(use3[..., None], x3, x)
+            h2 = np.where(use3[..., None], h3, h2)
+        # No root on the branch (x = 0): the limit direction of A2 c.
+        limit = np.where((gap > 0.0) & (g != 0.0), g / gap, 0.0)
+    h2 = np.where(x == 0.0, limit, h2)
+    h2 = np.where((zero_g | np.all(h2 == 0.0, axis=-1))[..., None], shortest, h2)
+    d2 = _line_distance(lam, g, h2, safe_e, m, np.abs(signed))
+
+    d1 = np.where(flat, signed, d1)
+    d2 = np.where(flat, signed, d2)
+    return e, d1, d2, signed, flat
+
+
+def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench") -> np.ndarray:
+    """Force-closure verdicts by the quadratic inequalities alone, with early rejection.
+
+    Combinations are tested one at a time; a grasp leaves the batch at its first failed
+    inequality ``e_j < m``, so a clearly failing grasp costs one 6x6 solve.
+
+    Returns
+    -------
+    (...) bool array.
+    """
+    require_choice(space, "space", ("wrench", "force"))
+    cone = resolve_cone(cone)
+    flat_grasp = grasp.reshape(-1)
+    centers, shapes = contact_terms(flat_grasp, cone, space)  # (B, m, k, D), (B, m, k, D, D)
+    m = grasp.contact_count
+    combos = combinations(m, cone.count)
+    alive = np.arange(flat_grasp.size)
+    idx = np.arange(m)
+    for row in combos:
+        if alive.size == 0:
+            break
+        c = centers[alive, idx, row, :].sum(axis=-2)
+        A_inv = shapes[alive, idx, row, :, :].sum(axis=-3)
+        try:
+            x = np.linalg.solve(A_inv, c[..., None])[..., 0]
+            e = np.sum(c * x, axis=-1)
+            mu = np.linalg.eigvalsh(A_inv)
+            ok = (e < m) & (mu[..., 0] > FLAT_TOLERANCE * mu[..., -1])
+        except np.linalg.LinAlgError:
+            _, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+            ok = ~flat & (np.sum(lam * g * g, axis=-1) < m)
+        alive = alive[ok]
+    verdict = np.zeros(flat_grasp.size, dtype=bool)
+    verdict[alive] = True
+    return verdict.reshape(grasp.batch_shape)
+
+
+def evaluate_ellipsoid(
+    grasp: Grasp,
+    cone="paper",
+    space: str = "wrench",
+    confocal: str = "exact",
+) -> Evaluation:
+    """Judge grasps by the paper's ellipsoidal method.
+
+    Parameters
+    ----------
+    grasp : Grasp, batch shape (...), m contacts.
+    cone : ``"paper"`` (default, Eqs. 15-16), ``"single"`` (Eq. 4), an EllipsoidCone or a list of
+        (offset, tangential, normal) triples.
+    space : ``"wrench"`` (6-D spatial, 3-D planar) or ``"force"`` (resultant force only).
+    confocal : ``"exact"`` (default: the confocal root of Eq. 30 by a 1-D search) or ``"paper"``
+        (Eq. 31: only the three largest eigenvalues shifted; the exact root where Eq. 31 has none).
+
+    Returns
+    -------
+    Evaluation with ``force_closure`` and ``quality`` = d_min (Eq. 32), and extras ``d1``, ``d2``,
+    ``d_min``, ``distance`` (min over combinations of the exact signed distance), and per
+    combination ``combination_e``, ``combination_d1``, ``combination_d2``,
+    ``combination_distance`` (shape (..., J)) with ``combinations`` (J, m).
+    """
+    require_choice(space, "space", ("wrench", "force"))
+    require_choice(confocal, "confocal", CONFOCAL_ROOTS)
+    cone = resolve_cone(cone)
+    cone_option = cone.name if cone.name != "custom" else [list(t) for t in cone.ellipsoids]
+    options = {"cone": cone_option, "space": space, "confocal": confocal}
+
+    m = grasp.contact_count
+    combos = combinations(m, cone.count)
+    J = len(combos)
+    batch = grasp.batch_shape
+    flat_grasp = grasp.reshape(-1)
+    B = flat_grasp.size
+    centers, shapes = contact_terms(flat_grasp, cone, space)
+    D = centers.shape[-1]
+    chunk = max(1, _CHUNK_ENTRIES // (J * D * D))
+    out = {key: np.empty((B, J)) for key in ("e", "d1", "d2", "distance")}
+    flat_out = np.empty((B, J), dtype=bool)
+    for start in range(0, B, chunk):
+        part = slice(start, min(B, start + chunk))
+        c, A_inv = _combine(centers[part], shapes[part], combos)
+        e, d1, d2, dist, flat = _measures(A_inv, c, m, confocal)
+        out["e"][part], out["d1"][part], out["d2"][part], out["distance"][part] = e, d1, d2, dist
+        flat_out[part] = flat
+    verdict = np.all((out["e"] < m) & ~flat_out, axis=-1)
+    d_min = np.minimum(out["d1"], out["d2"]).min(axis=-1)
+    extras = {
+        "d1": out["d1"].min(axis=-1).reshape(batch),
+        "d2": out["d2"].min(axis=-1).reshape(batch),
+        "d_min": d_min.reshape(batch),
+        "distance": out["distance"].min(axis=-1).reshape(batch),
+        "combination_e": out["e"].reshape(batch + (J,)),
+        "combination_d1": out["d1"].reshape(batch + (J,)),
+        "combination_d2": out["d2"].reshape(batch + (J,)),
+        "combination_distance": out["distance"].reshape(batch + (J,)),
+        "combinations": combos,
+    }
+    return Evaluation(verdict.reshape(batch), d_min.reshape(batch), "ellipsoid", options, extras)

@@ -1,0 +1,194 @@
+"""The conventional baseline: polyhedral friction cones, qhull hulls and Ferrari-Canny epsilon.
+
+Each contact's cone is the inscribed pyramid with ``sides`` edges, truncated to
+``conv{min_force e_k, max_force e_k}`` (GUIDE section 3). Its wrench vertices are ``G_i v``.
+
+- L-infinity GWS (Ferrari-Canny W_Linf, paper Eq. 2): the hull of all V^m sums of one vertex per
+  contact.
+- L1 GWS (W_L1, Eq. 3): the hull of the union of all contacts' vertices.
+- epsilon: the signed distance from the origin to the hull's boundary, ``min over facets of
+  -offset`` (positive inside; outside, minus the largest facet violation). A flat hull has no
+  interior: not force closure, epsilon 0.
+- Exact force closure by linear programming (HiGHS): the origin is interior to a sum of polytopes
+  (or to the hull of a union) iff the set is full-dimensional and the origin is a combination of
+  the vertices with strictly positive weights, which one LP decides.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, QhullError
+
+from .._validate import require_choice, require_positive_int
+from ..cones import pyramid_vertices
+from ..evaluation import Evaluation
+from ..grasp import Grasp
+from ..wrench import grasp_maps
+
+NORMS = ("linf", "l1")
+TESTS = ("hull", "lp")
+#: Interior margins below this share of the largest vertex norm count as zero.
+ZERO_TOLERANCE = 1e-9
+
+
+def wrench_vertices(grasp: Grasp, sides: int = 6, space: str = "wrench", circumscribed: bool = False) -> np.ndarray:
+    """(..., m, V, D) wrench-space vertices of each contact's truncated pyramid."""
+    G = grasp_maps(grasp, space)  # (..., m, D, d)
+    forces = pyramid_vertices(grasp, sides, circumscribed)  # (..., m, V, d)
+    return np.einsum("...ij,...vj->...vi", G, forces)
+
+
+def gws_points(vertices: np.ndarray, norm: str = "linf") -> np.ndarray:
+    """Points whose hull is the GWS of one grasp.
+
+    Parameters
+    ----------
+    vertices : (m, V, D) float, one grasp's contact vertices.
+    norm : ``"linf"`` (all V^m sums) or ``"l1"`` (the union, m V points).
+
+    Returns
+    -------
+    (P, D) float array.
+    """
+    m, V, D = vertices.shape
+    if norm == "l1":
+        return vertices.reshape(m * V, D)
+    total = vertices[0]
+    for i in range(1, m):  # iterated Minkowski sums: V^m points
+        total = (total[:, None, :] + vertices[i][None, :, :]).reshape(-1, D)
+    return total
+
+
+def hull_epsilon(points: np.ndarray) -> float:
+    """Signed distance from the origin to the boundary of conv(points); 0 for a flat hull.
+
+    Parameters
+    ----------
+    points : (P, D) float.
+    """
+    scale = float(np.max(np.linalg.norm(points, axis=-1))) or 1.0
+    centred = points - points.mean(axis=0)
+    singular = np.linalg.svd(centred, compute_uv=False)
+    if singular.size < points.shape[1] or singular[-1] <= 1e-12 * max(singular[0], 1e-300):
+        return 0.0
+    try:
+        hull = ConvexHull(points)
+    except QhullError:
+        try:
+            hull = ConvexHull(points, qhull_options="QJ")
+        except QhullError:
+            return 0.0
+    epsilon = float(np.min(-hull.equations[:, -1]))
+    return 0.0 if abs(epsilon) <= ZERO_TOLERANCE * scale else epsilon
+
+
+def lp_force_closure(groups: list[np.ndarray]) -> bool:
+    """Whether the origin is interior to the Minkowski sum of conv(group) over groups.
+
+    One group gives the hull of its points (the L1 GWS). LP (HiGHS): maximise delta subject to
+    ``sum_q lambda_q v_q = 0``, ``sum over each group = 1``, ``lambda >= delta``; the origin lies in
+    the sum of the relative interiors iff delta > 0, and that is the interior iff the sum is
+    full-dimensional (the rank of the groups' vertex differences is D).
+
+    Parameters
+    ----------
+    groups : list of (V_i, D) float arrays.
+    """
+    D = groups[0].shape[1]
+    diffs = np.concatenate([g[1:] - g[:1] for g in groups], axis=0)
+    scale = max(float(np.max(np.abs(np.concatenate(groups)))), 1e-300)
+    if diffs.shape[0] < D or np.linalg.matrix_rank(diffs / scale, tol=1e-9) < D:
+        return False
+    sizes = [len(g) for g in groups]
+    n = sum(sizes)
+    points = np.concatenate(groups, axis=0) / scale  # (n, D)
+    # variables: lambda (n), delta (1); minimise -delta
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0
+    eq = np.zeros((D + len(groups), n + 1))
+    eq[:D, :n] = points.T
+    start = 0
+    for row, size in enumerate(sizes):
+        eq[D + row, start : start + size] = 1.0
+        start += size
+    rhs = np.concatenate([np.zeros(D), np.ones(len(groups))])
+    ub = np.hstack([-np.eye(n), np.ones((n, 1))])  # delta - lambda <= 0
+    result = linprog(cost, A_ub=ub, b_ub=np.zeros(n), A_eq=eq, b_eq=rhs,
+                     bounds=[(0, None)] * n + [(None, 1.0)], method="highs")
+    return bool(result.status == 0 and -result.fun > 1e-9)
+
+
+def _epsilons(vertices: np.ndarray, norm: str) -> np.ndarray:
+    return np.array([hull_epsilon(gws_points(v, norm)) for v in vertices])
+
+
+def _lp_verdicts(vertices: np.ndarray, norm: str) -> np.ndarray:
+    groups = (list(v) if norm == "linf" else [v.reshape(-1, v.shape[-1])] for v in vertices)
+    return np.array([lp_force_closure(g) for g in groups], dtype=bool)
+
+
+def polyhedral_epsilon(grasp: Grasp, sides: int = 6, norm: str = "linf", space: str = "wrench",
+                       circumscribed: bool = False) -> np.ndarray:
+    """Ferrari-Canny epsilon of every grasp's polyhedral GWS, (...) float array."""
+    vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)
+    return _epsilons(vertices, norm).reshape(grasp.batch_shape)
+
+
+def polyhedral_force_closure(grasp: Grasp, sides: int = 6, norm: str = "linf", space: str = "wrench",
+                             circumscribed: bool = False) -> np.ndarray:
+    """Exact force-closure verdicts of the pyramid model by linear programming, (...) bool."""
+    vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)
+    return _lp_verdicts(vertices, norm).reshape(grasp.batch_shape)
+
+
+def evaluate_polyhedral(
+    grasp: Grasp,
+    sides: int = 6,
+    norm: str = "linf",
+    space: str = "wrench",
+    test: str = "hull",
+    circumscribed: bool = False,
+) -> Evaluation:
+    """Judge grasps by the polyhedral baseline.
+
+    Parameters
+    ----------
+    grasp : Grasp, batch shape (...).
+    sides : edges of each pyramid (spatial grasps; a planar cone is exactly 2 edges).
+    norm : ``"linf"`` (Minkowski sum, the paper's reference) or ``"l1"`` (hull of the union).
+    space : ``"wrench"`` or ``"force"``.
+    test : ``"hull"`` (force closure iff epsilon > 0) or ``"lp"`` (the exact LP test).
+    circumscribed : use the pyramid that contains the circular cone instead of the inscribed one.
+
+    Returns
+    -------
+    Evaluation with ``quality`` = epsilon (signed) and extras ``epsilon`` and ``points`` (the number
+    of hull input points per grasp).
+    """
+    require_positive_int(sides, "sides", minimum=3)
+    require_choice(norm, "norm", NORMS)
+    require_choice(space, "space", ("wrench", "force"))
+    require_choice(test, "test", TESTS)
+    batch = grasp.batch_shape
+    vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)  # (B, m, V, D)
+    epsilon = _epsilons(vertices, norm).reshape(batch)
+    if test == "lp":
+        verdict = _lp_verdicts(vertices, norm).reshape(batch)
+    else:
+        verdict = epsilon > 0.0
+    options = {"sides": sides, "norm": norm, "space": space, "test": test, "circumscribed": bool(circumscribed)}
+    m, V = vertices.shape[1:3]
+    extras = {"epsilon": epsilon, "points": V**m if norm == "linf" else V * m}
+    return Evaluation(np.asarray(verdict), np.asarray(epsilon), "polyhedral", options, extras)
+
+
+__all__ = [
+    "evaluate_polyhedral",
+    "gws_points",
+    "hull_epsilon",
+    "lp_force_closure",
+    "polyhedral_epsilon",
+    "polyhedral_force_closure",
+    "wrench_vertices",
+]

@@ -1,0 +1,77 @@
+"""Grasp maps G_i: contact force f_i -> its wrench (paper Eq. 1, the columns of G in Eq. 7).
+
+Three spaces (GUIDE section 1):
+
+- ``"wrench"``, spatial: w = [f, gamma p x f] in R^6, G_i of shape (6, 3);
+- ``"wrench"``, planar: w = [fx, fy, gamma (p x f)_z] in R^3, G_i of shape (3, 2);
+- ``"force"``: the resultant force only (the paper's 2-D study), G_i = I of shape (d, d).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validate import require_choice
+from .grasp import Grasp
+
+SPACES = ("wrench", "force")
+
+
+def skew(vectors: np.ndarray) -> np.ndarray:
+    """(..., 3) -> (..., 3, 3) cross-product matrices, ``skew(p) @ f == p x f``."""
+    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
+    zero = np.zeros_like(x)
+    return np.stack(
+        [np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)],
+        axis=-2,
+    )
+
+
+def wrench_dimension(dim: int, space: str) -> int:
+    """D, the dimension of the wrench space for contacts in R^dim."""
+    require_choice(space, "space", SPACES)
+    if space == "force":
+        return dim
+    return 6 if dim == 3 else 3
+
+
+def grasp_maps(grasp: Grasp, space: str = "wrench") -> np.ndarray:
+    """Per-contact grasp maps.
+
+    Parameters
+    ----------
+    grasp : Grasp with batch shape (...) and m contacts in R^d.
+    space : ``"wrench"`` or ``"force"``.
+
+    Returns
+    -------
+    (..., m, D, d) float array G with ``w_i = G[..., i, :, :] @ f_i``.
+    """
+    require_choice(space, "space", SPACES)
+    d = grasp.dim
+    batch_m = grasp.points.shape[:-1]
+    eye = np.broadcast_to(np.eye(d), batch_m + (d, d))
+    if space == "force":
+        return np.array(eye)
+    gamma = grasp.torque_scale[..., None, None, None]  # (..., 1, 1, 1)
+    p = grasp.relative_points  # (..., m, d)
+    if d == 3:
+        torque = gamma * skew(p)  # (..., m, 3, 3)
+    else:
+        torque = gamma * np.stack([-p[..., 1], p[..., 0]], axis=-1)[..., None, :]  # (..., m, 1, 2)
+    return np.concatenate([eye, torque], axis=-2)
+
+
+def contact_wrenches(grasp: Grasp, forces: np.ndarray, space: str = "wrench") -> np.ndarray:
+    """Wrenches of given contact forces.
+
+    Parameters
+    ----------
+    forces : (..., m, k, d) float, k forces per contact in world coordinates.
+
+    Returns
+    -------
+    (..., m, k, D) float array.
+    """
+    G = grasp_maps(grasp, space)  # (..., m, D, d)
+    return np.einsum("...mDd,...mkd->...mkD", G, forces)
