@@ -238,18 +238,15 @@ class Grasp:
         return self._map(lambda a, tail: a[index])
 
     def _map(self, fn) -> "Grasp":
-        tails = {
-            "points": 2,
-            "normals": 2,
-            "friction": 1,
-            "max_force": 1,
-            "min_force": 1,
-            "torque_scale": 0,
-            "center": 1,
-        }
-        new = {name: fn(getattr(self, name), tail) for name, tail in tails.items()}
-        tangents = fn(self.tangents, 2) if self.dim == 3 else None
-        return Grasp(tangents=tangents, **new)
+        """Apply ``fn(array, trailing_ndim)`` to every stored array; no re-validation needed."""
+        tails = {"points": 2, "normals": 2, "friction": 1, "max_force": 1, "min_force": 1,
+                 "torque_scale": 0, "center": 1, "tangents": 2}
+        new = object.__new__(Grasp)
+        for name, tail in tails.items():
+            array = np.array(fn(getattr(self, name), tail), dtype=np.float64)
+            array.setflags(write=False)
+            object.__setattr__(new, name, array)
+        return new
 
     def __repr__(self) -> str:
         kind = "spatial" if self.dim == 3 else "planar"

@@ -124,7 +124,7 @@ def _measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):
     signed = np.where(e < m, distance, -distance)
     # Flat combination: minus the distance to the flat solid ellipsoid (0 when the origin is in it).
     off = np.sqrt(g_null2 + np.where(e_range > m, distance, 0.0) ** 2)
-    signed = np.where(flat, -off, signed)
+    signed = np.where(flat, -off, signed) + 0.0  # + 0.0 turns -0.0 into 0.0
 
     # Direction of the homothetic ellipsoid's normal at the origin, A c (Eq. 25).
     h1 = lam * g
@@ -183,8 +183,8 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench") -
     for row in combos:
         if alive.size == 0:
             break
-        c = centers[alive, idx, row, :].sum(axis=-2)
-        A_inv = shapes[alive, idx, row, :, :].sum(axis=-3)
+        c = centers[alive[:, None], idx, row, :].sum(axis=-2)
+        A_inv = shapes[alive[:, None], idx, row, :, :].sum(axis=-3)
         try:
             x = np.linalg.solve(A_inv, c[..., None])[..., 0]
             e = np.sum(c * x, axis=-1)

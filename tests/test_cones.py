@@ -1,0 +1,153 @@
+"""Cone models: the paper's ellipsoids, the single inscribed one, custom lists, pyramids."""
+
+import numpy as np
+import pytest
+
+from ellipgrasp import EllipsoidCone, Grasp
+from ellipgrasp.cones import (
+    contact_ellipsoids,
+    ellipsoid_support,
+    inscribed_ellipsoid,
+    pyramid_edges,
+    pyramid_vertices,
+    resolve_cone,
+)
+
+MU, F = 0.5, 5.0
+
+
+def one_contact(mu=MU, fmax=F, fmin=0.0):
+    return Grasp([[0.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], mu, fmax, fmin)
+
+
+def test_paper_model_matches_eqs_15_16():
+    """S1 = (fmax, mu fmax / sqrt 2, fmax / sqrt 2), S2 = (fmax / 2, fmax, fmax / 2)."""
+    o, a, c = EllipsoidCone("paper").parameters(np.array([MU]), np.array([F]), np.array([0.0]))
+    np.testing.assert_allclose(o[0], [F, F / 2])
+    np.testing.assert_allclose(a[0], [MU * F / np.sqrt(2), F])
+    np.testing.assert_allclose(c[0], [F / np.sqrt(2), F / 2])
+
+
+def side_direction(mu, phi=0.3):
+    """Outward unit normal of the cone's side plane at azimuth phi (contact frame n = z)."""
+    t = np.array([np.cos(phi), np.sin(phi), 0.0])
+    v = t - mu * np.array([0.0, 0.0, 1.0])
+    return v / np.linalg.norm(v)
+
+
+def test_paper_ellipsoids_touch_cone_side_and_planes():
+    """S1's support on the side plane is 0 (tangent); S2 touches f_n = 0 and f_n = fmax."""
+    centers, shapes = contact_ellipsoids(one_contact(), EllipsoidCone("paper"))
+    h_side = ellipsoid_support(centers[0, 0], shapes[0, 0], side_direction(MU))
+    assert abs(h_side) < 1e-12
+    down, up = np.array([0.0, 0, -1.0]), np.array([0.0, 0, 1.0])
+    assert abs(ellipsoid_support(centers[0, 1], shapes[0, 1], down)) < 1e-12
+    assert abs(ellipsoid_support(centers[0, 1], shapes[0, 1], up) - F) < 1e-12
+
+
+def sample_common_set(centers, shapes, count, rng):
+    """Rejection samples of the common set of ellipsoids (one contact)."""
+    box = F * 2.0
+    pts = rng.uniform(-box, box, size=(count, 3))
+    inside = np.ones(count, dtype=bool)
+    for c, Q in zip(centers, shapes):
+        d = pts - c
+        inside &= np.einsum("bi,ij,bj->b", d, np.linalg.inv(Q), d) <= 1.0
+    return pts[inside]
+
+
+@pytest.mark.parametrize("name", ["paper", "single"])
+def test_common_set_lies_inside_truncated_cone(name):
+    """Every point of the model's common set satisfies |f_t| <= mu f_n, 0 <= f_n <= fmax."""
+    rng = np.random.default_rng(0)
+    centers, shapes = contact_ellipsoids(one_contact(), EllipsoidCone(name))
+    pts = sample_common_set(centers[0], shapes[0], 1_000_000, rng)
+    assert len(pts) > 1000
+    fn, ft = pts[:, 2], np.linalg.norm(pts[:, :2], axis=1)
+    assert np.all(ft <= MU * fn + 1e-9) and np.all(fn >= -1e-9) and np.all(fn <= F + 1e-9)
+
+
+def test_paper_model_excludes_small_normal_forces():
+    """The paper's common set starts at f_n = (1 - 1/sqrt 2) fmax (GUIDE 2b)."""
+    rng = np.random.default_rng(1)
+    centers, shapes = contact_ellipsoids(one_contact(), EllipsoidCone("paper"))
+    pts = sample_common_set(centers[0], shapes[0], 400_000, rng)
+    assert pts[:, 2].min() >= (1 - 2 ** -0.5) * F - 1e-9
+    assert pts[:, 2].min() < (1 - 2 ** -0.5) * F + 0.05 * F
+
+
+def test_single_model_is_largest_inscribed_ellipsoid():
+    """Brute force over the normal semi-axis: the volume a^2 c of top- and side-tangent ellipsoids peaks at fmax/4."""
+    c = np.linspace(1e-4, F / 2, 20001)
+    a2 = MU**2 * ((F - c) ** 2 - c**2)
+    best = c[np.argmax(a2 * c)]
+    o, a, cc = inscribed_ellipsoid(np.array(MU), np.array(F), np.array(0.0))
+    assert abs(cc - best) < 1e-3 and abs(o - (F - best)) < 1e-3
+    np.testing.assert_allclose(a, MU * F / np.sqrt(2))
+    # planar: area a c peaks at fmax / 3
+    best2 = c[np.argmax(np.sqrt(a2) * c)]
+    assert abs(inscribed_ellipsoid(np.array(MU), np.array(F), np.array(0.0), dim=2)[2] - best2) < 1e-3
+
+
+def test_single_model_respects_min_force():
+    """With a large min_force the single ellipsoid sits between min_force and max_force."""
+    o, a, c = inscribed_ellipsoid(np.array(MU), np.array(F), np.array(0.8 * F))
+    np.testing.assert_allclose([o - c, o + c], [0.8 * F, F])
+    assert a**2 + MU**2 * c**2 <= MU**2 * o**2 + 1e-12
+
+
+def test_custom_list_is_used_for_every_contact():
+    """A list of triples becomes a custom model with k = len(list)."""
+    cone = resolve_cone([(1.0, 0.2, 0.5), (2.0, 0.3, 0.4), (1.5, 0.1, 0.1)])
+    assert cone.name == "custom" and cone.count == 3
+    o, a, c = cone.parameters(np.ones((2, 4)), np.ones((2, 4)), np.zeros((2, 4)))
+    assert o.shape == (2, 4, 3)
+    np.testing.assert_array_equal(a[1, 2], [0.2, 0.3, 0.1])
+
+
+@pytest.mark.parametrize(
+    "cone, message",
+    [
+        ("cubic", r"cone must be one of 'paper' \| 'single'"),
+        ([(1.0, 0.2)], r"cone must be a non-empty list of \(offset, tangential, normal\) triples"),
+        ([], r"cone must be a non-empty list"),
+        ([(1.0, -0.2, 0.5)], r"semi-axes \(tangential, normal\) must be > 0"),
+        ([(1.0, np.nan, 0.5)], r"finite"),
+        ([("a", 1, 2)], r"list of \(offset, tangential, normal\) triples of numbers"),
+        (3.0, r"cone must be one of"),
+    ],
+)
+def test_bad_cone_models_are_rejected(cone, message):
+    """Unknown names and malformed ellipsoid lists raise ValueError."""
+    with pytest.raises(ValueError, match=message):
+        resolve_cone(cone)
+
+
+def test_inscribed_pyramid_edges_lie_on_cone():
+    """Each inscribed edge has normal component 1 and tangential length mu."""
+    g = one_contact()
+    e = pyramid_edges(g, 6)[0]
+    np.testing.assert_allclose(e[:, 2], 1.0)
+    np.testing.assert_allclose(np.linalg.norm(e[:, :2], axis=1), MU)
+
+
+def test_circumscribed_pyramid_faces_touch_cone():
+    """Mid-points of adjacent circumscribed edges lie on the circular cone."""
+    e = pyramid_edges(one_contact(), 6, circumscribed=True)[0]
+    mid = 0.5 * (e + np.roll(e, -1, axis=0))
+    np.testing.assert_allclose(np.linalg.norm(mid[:, :2], axis=1), MU * mid[:, 2])
+
+
+def test_pyramid_vertices_apex_or_truncated():
+    """min_force 0 gives the apex plus the tops; min_force > 0 both ends of each edge."""
+    assert pyramid_vertices(one_contact(), 6).shape == (1, 7, 3)
+    v = pyramid_vertices(one_contact(fmin=1.0), 6)
+    assert v.shape == (1, 12, 3)
+    np.testing.assert_allclose(v[0, :6, 2], 1.0)
+    np.testing.assert_allclose(v[0, 6:, 2], F)
+
+
+def test_planar_pyramid_is_two_edges():
+    """A planar cone is exactly the two edges n +- mu t."""
+    g = Grasp([[0.0, 0.0]], [[0.0, 1.0]], MU)
+    np.testing.assert_allclose(pyramid_edges(g, 6)[0], [[-MU, 1.0], [MU, 1.0]])

@@ -1,0 +1,79 @@
+"""The entry point: method dispatch, option checks, the Evaluation bundle."""
+
+import numpy as np
+import pytest
+
+from conftest import random_grasps
+from ellipgrasp import Grasp, evaluate, method_options
+
+
+def test_default_method_is_ellipsoid_with_paper_cone():
+    """evaluate(grasp) is the paper's method with the two-ellipsoid model."""
+    ev = evaluate(random_grasps(3, 4))
+    assert ev.method == "ellipsoid" and ev.options["cone"] == "paper"
+    assert ev.force_closure.dtype == bool and ev.quality.shape == (3,)
+    np.testing.assert_array_equal(ev.quality, ev.d_min)
+    assert ev.combinations.shape == (16, 4)
+
+
+def test_extras_read_as_attributes_and_index_with_batch():
+    """Extras are attributes; indexing an Evaluation indexes its batch-shaped values."""
+    ev = evaluate(random_grasps(5, 3))
+    part = ev[1:3]
+    assert part.quality.shape == (2,) and part.combination_e.shape == (2, 8)
+    assert part.combinations.shape == (8, 3)  # not batch-shaped: kept whole
+    with pytest.raises(AttributeError, match="no attribute or extra 'nothing'"):
+        ev.nothing
+    summary = ev.summary()
+    assert set(summary) >= {"force_closure", "quality", "d1", "d2", "d_min", "distance"}
+
+
+def test_method_options_lists_defaults():
+    """method_options reports each method's options and defaults."""
+    assert method_options("polyhedral")["sides"] == 6
+    assert method_options("ellipsoid")["confocal"] == "exact"
+
+
+@pytest.mark.parametrize(
+    "method, options, message",
+    [
+        ("simplex", {}, r"method must be one of 'ellipsoid' \| 'polyhedral'; got 'simplex'"),
+        ("ellipsoid", {"sides": 8}, r"option 'sides' is not an option of method 'ellipsoid'; expected one of: cone, space, confocal"),
+        ("polyhedral", {"cone": "paper"}, r"option 'cone' is not an option of method 'polyhedral'"),
+        ("ellipsoid", {"space": "torque"}, r"space must be one of 'wrench' \| 'force'; got 'torque'"),
+        ("ellipsoid", {"confocal": "approx"}, r"confocal must be one of 'exact' \| 'paper'"),
+        ("ellipsoid", {"cone": "triple"}, r"cone must be one of 'paper' \| 'single'"),
+        ("polyhedral", {"sides": 2}, r"sides must be an integer >= 3; got 2"),
+        ("polyhedral", {"sides": 6.5}, r"sides must be an integer >= 3; got 6.5"),
+        ("polyhedral", {"norm": "l2"}, r"norm must be one of 'linf' \| 'l1'; got 'l2'"),
+        ("polyhedral", {"test": "qp"}, r"test must be one of 'hull' \| 'lp'"),
+    ],
+)
+def test_bad_methods_and_options_are_rejected(method, options, message):
+    """Unknown methods, options and option values raise ValueError naming them."""
+    with pytest.raises(ValueError, match=message):
+        evaluate(random_grasps(1, 3), method, **options)
+
+
+def test_non_grasp_input_is_rejected():
+    """evaluate needs a Grasp."""
+    with pytest.raises(ValueError, match="grasp must be an ellipgrasp.Grasp; got dict"):
+        evaluate({"points": [[0, 0, 0]]})
+
+
+def test_custom_cone_list_through_evaluate():
+    """A user list of ellipsoids runs and reports itself in the options."""
+    g = random_grasps(4, 3)
+    ev = evaluate(g, cone=[(4.0, 1.0, 1.0), (3.0, 2.0, 2.0), (3.5, 0.8, 1.2)])
+    assert ev.combination_e.shape == (4, 27)
+    assert ev.options["cone"][0] == [4.0, 1.0, 1.0]
+
+
+def test_methods_agree_on_clear_cases():
+    """A tetrahedral grasp closes by both methods; fingers on one side close by neither."""
+    n = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3)
+    good = Grasp(-n, n, 0.5, 5.0)
+    side = Grasp([[1.0, 0, 0], [0, 1.0, 0], [0.7, 0.7, 0.1]], [[-1.0, 0, 0], [0, -1.0, 0], [-0.7, -0.7, -0.1] / np.linalg.norm([0.7, 0.7, 0.1])], 0.3, 5.0)
+    for method in ("ellipsoid", "polyhedral"):
+        assert evaluate(good, method).force_closure
+        assert not evaluate(side, method).force_closure

@@ -1,0 +1,121 @@
+"""Grasp validation, broadcasting and frames."""
+
+import numpy as np
+import pytest
+
+from ellipgrasp import Grasp
+from ellipgrasp.grasp import default_tangents
+
+P3 = [[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0]]
+N3 = [[-1.0, 0, 0], [1.0, 0, 0], [0, -1.0, 0]]
+
+
+def test_broadcasts_scalars_to_batch_and_contacts():
+    """Scalars and per-grasp arrays broadcast to (..., m)."""
+    points = np.tile(np.array(P3), (5, 1, 1))
+    g = Grasp(points, N3, friction=0.5, max_force=[1.0, 2.0, 3.0], torque_scale=np.arange(1, 6))
+    assert g.batch_shape == (5,) and g.contact_count == 3 and g.dim == 3
+    assert g.friction.shape == (5, 3) and g.max_force[0].tolist() == [1.0, 2.0, 3.0]
+    assert g.torque_scale.tolist() == [1, 2, 3, 4, 5]
+    assert not g.points.flags.writeable
+
+
+def test_renormalises_nearly_unit_normals():
+    """Normals within 1e-6 of unit length are rescaled to unit length."""
+    g = Grasp(P3, np.array(N3) * (1 + 5e-7), 0.5)
+    np.testing.assert_allclose(np.linalg.norm(g.normals, axis=-1), 1.0, rtol=0, atol=1e-15)
+
+
+def test_frames_are_right_handed_with_normal_last():
+    """U = [t1 t2 n] is a rotation whose last column is the normal."""
+    rng = np.random.default_rng(0)
+    n = rng.normal(size=(20, 4, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    g = Grasp(rng.normal(size=(20, 4, 3)), n, 0.3)
+    U = g.frames
+    np.testing.assert_allclose(U @ np.swapaxes(U, -1, -2), np.broadcast_to(np.eye(3), U.shape), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(U), 1.0, atol=1e-12)
+    np.testing.assert_allclose(U[..., :, 2], n, atol=1e-15)
+
+
+def test_default_tangent_rule_uses_least_aligned_axis():
+    """n = z gives t1 = x; n = x gives t1 = y (first least-aligned axis)."""
+    t = default_tangents(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(t, [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def test_given_tangents_are_projected_and_normalised():
+    """A tangent with a normal component is projected onto the tangent plane."""
+    g = Grasp([[0.0, 0, 0]], [[0.0, 0, 1.0]], 0.5, tangents=[[2.0, 2.0, 5.0]])
+    np.testing.assert_allclose(g.tangents, [[2 ** -0.5, 2 ** -0.5, 0.0]])
+
+
+def test_planar_frames_rotate_normal():
+    """A planar contact's tangent is the normal turned by +90 degrees."""
+    g = Grasp([[0.0, 1.0], [0.0, -1.0]], [[0.0, -1.0], [0.0, 1.0]], 0.5)
+    np.testing.assert_allclose(g.tangents, [[1.0, 0.0], [-1.0, 0.0]])
+    assert g.frames.shape == (2, 2, 2)
+
+
+def test_center_is_subtracted():
+    """relative_points = points - center."""
+    g = Grasp(P3, N3, 0.5, center=[1.0, 2.0, 3.0])
+    np.testing.assert_allclose(g.relative_points, np.array(P3) - [1.0, 2.0, 3.0])
+
+
+def test_indexing_and_reshape_keep_values():
+    """grasp[i] and reshape give the same contacts."""
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=(6, 3, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    g = Grasp(rng.normal(size=(6, 3, 3)), n, rng.uniform(0.2, 1.0, size=(6, 3)))
+    np.testing.assert_array_equal(g[4].points, g.points[4])
+    np.testing.assert_array_equal(g[4].friction, g.friction[4])
+    np.testing.assert_array_equal(g.reshape(2, 3).normals[1, 2], g.normals[5])
+    with pytest.raises(IndexError, match="no batch dimension"):
+        g[0][0]
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(points=[[0.0, 0, 0, 0]] * 3), r"points must have shape \(\.\.\., m, 3\) or \(\.\.\., m, 2\); got \(3, 4\)"),
+        (dict(points=[1.0, 2.0, 3.0]), r"points must have shape"),
+        (dict(normals=[[0.0, 0.0, 1.0]] * 2), r"normals must have the same number of contacts m as points \(3\)"),
+        (dict(normals=[[0.0, 1.0]] * 3), r"normals must have shape \(\.\.\., m, 3\) like points"),
+        (dict(points=[[np.nan, 0, 0]] + P3[1:]), r"points must be finite"),
+        (dict(normals=[[np.inf, 0, 0]] + N3[1:]), r"normals must be finite"),
+        (dict(normals=[[0.0, 0, 0]] + N3[1:]), r"normals must be non-zero vectors"),
+        (dict(normals=[[0.0, 0, 2.0]] + N3[1:]), r"normals must be unit vectors"),
+        (dict(friction=0.0), r"friction must be > 0"),
+        (dict(friction=-0.5), r"friction must be > 0"),
+        (dict(friction=np.nan), r"friction must be finite"),
+        (dict(friction="abc"), r"friction must be an array of numbers"),
+        (dict(friction=[0.5, 0.5]), r"friction must be broadcastable|broadcastable batch shapes"),
+        (dict(max_force=1.0, min_force=1.0), r"max_force must be > min_force"),
+        (dict(min_force=-1.0), r"min_force must be >= 0"),
+        (dict(torque_scale=0.0), r"torque_scale must be > 0"),
+        (dict(center=[0.0, 0.0]), r"center must have shape \(\.\.\., 3\)"),
+        (dict(tangents=[[1.0, 0, 0]]), r"tangents must have shape \(\.\.\., 3, 3\)"),
+        (dict(tangents=[[-1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]]), r"tangents must not be parallel to normals"),
+        (dict(points=[[[0.0, 0, 0]] * 3] * 2, normals=[[N3] * 3]), r"broadcastable batch shapes"),
+    ],
+)
+def test_bad_input_names_the_argument(kwargs, message):
+    """Every bad argument raises ValueError naming it and what was expected."""
+    args = dict(points=P3, normals=N3, friction=0.5)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=message):
+        Grasp(**args)
+
+
+def test_planar_grasp_rejects_tangents():
+    """Planar contacts have one tangent; giving tangents is an error."""
+    with pytest.raises(ValueError, match="tangents must be None for planar grasps"):
+        Grasp([[0.0, 1.0]], [[0.0, -1.0]], 0.5, tangents=[[1.0, 0.0, 0.0]])
+
+
+def test_zero_contacts_rejected():
+    """A grasp needs at least one contact."""
+    with pytest.raises(ValueError, match="at least one contact"):
+        Grasp(np.zeros((0, 3)), np.zeros((0, 3)), 0.5)

@@ -1,0 +1,115 @@
+"""The polyhedral baseline: closed-form epsilons, LP = hull, sandwiches, flat hulls."""
+
+import numpy as np
+import pytest
+
+from conftest import random_grasps, random_rotation
+from ellipgrasp import Grasp, evaluate, polyhedral_epsilon, polyhedral_force_closure
+from ellipgrasp.methods.polyhedral import hull_epsilon, lp_force_closure
+from ellipgrasp.paper import planar_study_grasp, switching_angle
+
+MU, F = 0.5, 5.0
+
+
+def planar_pair():
+    """Two opposed planar contacts on the y axis."""
+    return Grasp([[0.0, 1.0], [0.0, -1.0]], [[0.0, -1.0], [0.0, 1.0]], MU, F)
+
+
+def test_planar_pair_linf_epsilon_closed_form():
+    """T - T for the triangle T = conv{0, F(n +- mu t)} is a hexagon: eps = min(F, 2 mu F / sqrt(1 + mu^2))."""
+    ev = evaluate(planar_pair(), "polyhedral", space="force")
+    assert ev.force_closure
+    assert float(ev.quality) == pytest.approx(min(F, 2 * MU * F / np.sqrt(1 + MU**2)), rel=1e-12)
+
+
+def test_planar_pair_l1_epsilon_closed_form():
+    """conv(T u -T) is the rectangle [-mu F, mu F] x [-F, F]: eps = mu F."""
+    ev = evaluate(planar_pair(), "polyhedral", space="force", norm="l1")
+    assert float(ev.quality) == pytest.approx(MU * F, rel=1e-12)
+
+
+def test_square_hull_epsilon():
+    """The hull of the square's corners has epsilon 1 at its centre and -0.5 beside it."""
+    square = np.array([[1.0, 1], [1, -1], [-1, 1], [-1, -1]])
+    assert hull_epsilon(square) == pytest.approx(1.0)
+    assert hull_epsilon(square + [1.5, 0.0]) == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize("norm", ["linf", "l1"])
+def test_lp_test_agrees_with_hull(norm):
+    """The exact LP verdict equals epsilon > 0 on random 3- and 4-contact grasps."""
+    for contacts, count in ((3, 12), (4, 3)):
+        g = random_grasps(count, contacts, seed=contacts)
+        hull = evaluate(g, "polyhedral", norm=norm)
+        lp = evaluate(g, "polyhedral", norm=norm, test="lp")
+        np.testing.assert_array_equal(lp.force_closure, hull.force_closure)
+        np.testing.assert_array_equal(polyhedral_force_closure(g, norm=norm), hull.force_closure)
+        if contacts == 3:
+            assert hull.force_closure.any() and not hull.force_closure.all()
+
+
+def test_lp_detects_flat_and_strictly_positive_cases():
+    """Square corners contain the origin; a segment through it does not (flat)."""
+    square = np.array([[1.0, 1], [1, -1], [-1, 1], [-1, -1]])
+    assert lp_force_closure([square])
+    assert not lp_force_closure([square + [1.0, 0.0]])  # origin on the boundary
+    assert not lp_force_closure([np.array([[1.0, 0.0], [-1.0, 0.0]])])
+
+
+def test_inscribed_below_circumscribed_and_growing_with_sides():
+    """eps(inscribed k) <= eps(inscribed 2k) (nested edges) and eps(inscribed k) <= eps(circumscribed k)."""
+    g = random_grasps(6, 3, seed=4)
+    for space, norm in (("force", "linf"), ("wrench", "l1")):
+        inner = [polyhedral_epsilon(g, s, norm, space) for s in (4, 8, 16, 32)]
+        outer = [polyhedral_epsilon(g, s, norm, space, circumscribed=True) for s in (4, 8, 16, 32)]
+        for a, b in zip(inner, inner[1:]):
+            assert np.all(a <= b + 1e-12)
+        for a, b in zip(inner, outer):
+            assert np.all(a <= b + 1e-12)
+        # towards a limit: the gap between the bounds shrinks like 1 / sides^2 (the friction gap
+        # 1 / cos(pi / sides) - 1): measured 2.6x to 4x per doubling; at least 2x where the grasp closes
+        pos = inner[-1] > 0.05
+        gaps = [o[pos] - i[pos] for i, o in zip(inner, outer)]
+        for a, b in zip(gaps[1:], gaps[2:]):
+            assert np.all(b <= a / 2 + 1e-12)
+
+
+def test_flat_hull_is_not_force_closure_with_zero_epsilon():
+    """Two spatial point contacts span no 6-D interior: epsilon 0, no exception."""
+    g = Grasp([[0.0, 0, 1.0], [0.0, 0, -1.0]], [[0.0, 0, -1.0], [0.0, 0, 1.0]], MU, F)
+    for test in ("hull", "lp"):
+        ev = evaluate(g, "polyhedral", test=test)
+        assert not ev.force_closure and float(ev.quality) == 0.0
+
+
+def test_min_force_gives_negative_epsilon_outside():
+    """With a minimum normal force the origin can lie outside: epsilon < 0 (2-D study at 100 deg)."""
+    ev = evaluate(planar_study_grasp(100.0, "polyhedral"), "polyhedral", space="force")
+    assert not ev.force_closure and ev.quality < 0
+
+
+def test_2d_study_switches_at_120_degrees():
+    """Figs. 7-8: the polyhedral verdict switches at 120 degrees, by hull and by LP."""
+    assert switching_angle("polyhedral") == pytest.approx(120.0, abs=0.01)
+    assert switching_angle("polyhedral", test="lp") == pytest.approx(120.0, abs=0.01)
+
+
+def test_rotation_invariance_with_tangents_and_scaling():
+    """Rotating points, normals and tangents keeps epsilon; scaling forces scales it."""
+    g = random_grasps(5, 3, seed=9)
+    base = polyhedral_epsilon(g)
+    R = random_rotation(np.random.default_rng(3))
+    rotated = Grasp(g.points @ R.T, g.normals @ R.T, MU, F, tangents=g.tangents @ R.T)
+    np.testing.assert_allclose(polyhedral_epsilon(rotated), base, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(polyhedral_epsilon(Grasp(g.points, g.normals, MU, 2 * F)), 2 * base, rtol=1e-8, atol=1e-10)
+
+
+def test_batch_equals_loop():
+    """Batched polyhedral results equal single calls."""
+    g = random_grasps(4, 3, seed=10).reshape(2, 2)
+    ev = evaluate(g, "polyhedral")
+    assert ev.quality.shape == (2, 2)
+    for i in range(2):
+        for k in range(2):
+            assert float(evaluate(g[i][k], "polyhedral").quality) == pytest.approx(ev.quality[i, k], rel=1e-12, abs=1e-15)

@@ -1,0 +1,41 @@
+"""Grasp maps against the cross product."""
+
+import numpy as np
+
+from ellipgrasp import Grasp
+from ellipgrasp.wrench import contact_wrenches, grasp_maps, skew, wrench_dimension
+
+
+def test_skew_is_cross_product():
+    """skew(p) @ f == p x f."""
+    rng = np.random.default_rng(0)
+    p, f = rng.normal(size=(2, 10, 3))
+    np.testing.assert_allclose(np.einsum("bij,bj->bi", skew(p), f), np.cross(p, f), atol=1e-14)
+
+
+def test_spatial_map_is_force_then_scaled_torque():
+    """G_i f = [f, gamma (p - center) x f]."""
+    rng = np.random.default_rng(1)
+    p = rng.normal(size=(4, 3))
+    n = rng.normal(size=(4, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    center = np.array([0.1, -0.2, 0.3])
+    g = Grasp(p, n, 0.5, torque_scale=2.5, center=center)
+    f = rng.normal(size=(4, 1, 3))
+    w = contact_wrenches(g, f)[:, 0]
+    np.testing.assert_allclose(w[:, :3], f[:, 0])
+    np.testing.assert_allclose(w[:, 3:], 2.5 * np.cross(p - center, f[:, 0]), atol=1e-14)
+
+
+def test_planar_map_uses_z_torque():
+    """Planar wrench is [fx, fy, gamma (px fy - py fx)]."""
+    g = Grasp([[2.0, 3.0]], [[0.0, -1.0]], 0.5, torque_scale=0.5)
+    G = grasp_maps(g)[0]
+    np.testing.assert_allclose(G @ [1.0, 2.0], [1.0, 2.0, 0.5 * (2.0 * 2.0 - 3.0 * 1.0)])
+
+
+def test_force_space_is_identity():
+    """The force-only space maps f to itself."""
+    g = Grasp([[2.0, 3.0, 1.0]], [[0.0, 0.0, -1.0]], 0.5)
+    np.testing.assert_array_equal(grasp_maps(g, "force")[0], np.eye(3))
+    assert wrench_dimension(3, "wrench") == 6 and wrench_dimension(2, "wrench") == 3 and wrench_dimension(2, "force") == 2
