@@ -63,6 +63,24 @@ def _demo_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_command(args: argparse.Namespace) -> int:
+    from .reproduce import run_reproduction
+
+    results = run_reproduction(args.out, quick=args.quick, seed=args.seed, show=not args.no_progress)
+    sw = results["switching_angle_deg"]
+    rows = results["table1"]["rows"]
+    print(f"report: {args.out}/report.md ({results['elapsed_s']:.0f} s)")
+    print(f"2-D switching angle: ellipsoid {sw['ellipsoid']:.2f} deg, polyhedral {sw['polyhedral']:.2f} deg (paper 120)")
+    for m in ("3", "4"):
+        print(f"{m} contacts: polyhedral {rows[m]['polyhedral_seconds']:.4f} s, ellipsoid {rows[m]['ellipsoid_seconds']:.5f} s, "
+              f"ratio {rows[m]['ratio']:.0f}")
+    spatial = results["spatial"]
+    corr = spatial["correlation_both_fc"]
+    print(f"agreement {100 * spatial['agreement']:.1f} % of {spatial['grasps']} (paper 90 %), correlation "
+          f"{'-' if corr is None else f'{corr:.3f}'} (paper 0.96)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ellipgrasp", description="Force closure and grasp quality by ellipsoidal friction cones.")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -82,6 +100,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="grasps on a built-in shape, both methods, timings")
     demo.add_argument("--seed", type=int, default=0)
     demo.set_defaults(run=_demo_command)
+
+    rep = commands.add_parser("reproduce", help="the paper's experiments as a report with figures")
+    rep.add_argument("--out", default="report", help="output folder (default: report)")
+    rep.add_argument("--quick", action="store_true", help="a smaller version in under a minute")
+    rep.add_argument("--seed", type=int, default=0)
+    rep.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    rep.set_defaults(run=_reproduce_command)
     return parser
 
 

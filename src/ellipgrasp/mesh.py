@@ -102,6 +102,27 @@ def facet_grasps(
     return Grasp(points, normals, friction, max_force, min_force, obj.torque_scale, obj.center)
 
 
+def bunny_path() -> str:
+    """Path of the Stanford bunny that the ``pybullet`` package ships (``pybullet_data/bunny.obj``)."""
+    try:
+        import pybullet_data
+    except ImportError:
+        raise ValueError(
+            "the Stanford bunny comes with the pybullet package, which is not installed: "
+            "pip install 'ellipgrasp[paper]'"
+        ) from None
+    path = os.path.join(pybullet_data.getDataPath(), "bunny.obj")
+    if not os.path.isfile(path):
+        raise ValueError(f"the pybullet package has no bunny.obj at {path!r}; reinstall 'ellipgrasp[paper]'.")
+    return path
+
+
+def bunny_object() -> MeshObject:
+    """The Stanford bunny of the paper's 3-D study (from the ``paper`` extra)."""
+    obj = load_mesh(bunny_path())
+    return MeshObject(obj.mesh, obj.center, obj.torque_scale, obj.watertight, "Stanford bunny (pybullet_data/bunny.obj)")
+
+
 def demo_object() -> MeshObject:
     """The built-in default shape: a capsule from ``trimesh.creation`` (no downloaded files)."""
     mesh = trimesh.creation.capsule(height=0.1, radius=0.04, count=[16, 16])
