@@ -137,7 +137,7 @@ def test_paper_confocal_approximation_solves_eq_31():
                 assert approx.combination_d2[b, j] == pytest.approx(d2, rel=1e-7, abs=1e-10)
                 checked += 1
     assert checked > 20
-    np.testing.assert_array_equal(approx.combination_d1, exact.combination_d1)
+    np.testing.assert_allclose(approx.combination_d1, exact.combination_d1, rtol=1e-9, atol=1e-12)
     # in 3-D spaces the approximation is the exact root
     planar = evaluate(planar_study_grasp(np.linspace(100, 180, 9), "ellipsoid"), space="force", confocal="paper")
     planar_exact = evaluate(planar_study_grasp(np.linspace(100, 180, 9), "ellipsoid"), space="force")

@@ -4,7 +4,7 @@ Start with :func:`evaluate` on a :class:`Grasp`.
 """
 
 from .cones import EllipsoidCone
-from .evaluate import METHODS, evaluate, method_options
+from .evaluate import METHODS, evaluate, evaluate_stream, method_options
 from .evaluation import Evaluation
 from .grasp import Grasp
 from .methods.ellipsoid import ellipsoid_force_closure, evaluate_ellipsoid, gws_ellipsoids
@@ -21,6 +21,7 @@ __all__ = [
     "evaluate",
     "evaluate_ellipsoid",
     "evaluate_polyhedral",
+    "evaluate_stream",
     "gws_ellipsoids",
     "method_options",
     "polyhedral_epsilon",

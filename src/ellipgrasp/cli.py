@@ -81,6 +81,14 @@ def _reproduce_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_command(args: argparse.Namespace) -> int:
+    from .bench import bench_json, format_bench, run_bench
+
+    results = run_bench(quick=args.quick, seed=args.seed, show=not args.json)
+    print(bench_json(results) if args.json else format_bench(results))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ellipgrasp", description="Force closure and grasp quality by ellipsoidal friction cones.")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -107,6 +115,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--seed", type=int, default=0)
     rep.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     rep.set_defaults(run=_reproduce_command)
+
+    bench = commands.add_parser("bench", help="throughput, latency, start-up and memory against the polyhedral baseline")
+    bench.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    bench.add_argument("--quick", action="store_true", help="small batches (seconds, not minutes)")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.set_defaults(run=_bench_command)
     return parser
 
 

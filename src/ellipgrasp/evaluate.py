@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import inspect
-from typing import Any, Callable
+from typing import Any, Callable, Iterable, Iterator
 
 from .evaluation import Evaluation
 from .grasp import Grasp
@@ -22,8 +23,13 @@ def method_options(method: str) -> dict[str, Any]:
     if method not in METHODS:
         listed = " | ".join(repr(name) for name in METHODS)
         raise ValueError(f"method must be one of {listed}; got {method!r}.")
+    return dict(_signature_defaults(method))
+
+
+@functools.lru_cache(maxsize=None)
+def _signature_defaults(method: str) -> tuple[tuple[str, Any], ...]:
     parameters = list(inspect.signature(METHODS[method]).parameters.values())[1:]
-    return {p.name: p.default for p in parameters}
+    return tuple((p.name, p.default) for p in parameters)
 
 
 def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluation:
@@ -45,7 +51,9 @@ def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluat
     Evaluation with ``force_closure`` (bool, batch shape), ``quality`` (float, batch shape; d_min
     or epsilon) and the method's extras.
     """
-    allowed = method_options(method)
+    if method not in METHODS:
+        method_options(method)  # raises the message naming the methods
+    allowed = dict(_signature_defaults(method))
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         listed = ", ".join(allowed)
@@ -53,3 +61,13 @@ def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluat
     if not isinstance(grasp, Grasp):
         raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
     return METHODS[method](grasp, **options)
+
+
+def evaluate_stream(grasps: Iterable[Grasp], method: str = "ellipsoid", **options: Any) -> Iterator[Evaluation]:
+    """Evaluate an iterable of grasp batches one at a time (for data sets larger than memory).
+
+    Each item of ``grasps`` is a Grasp (a chunk of the data set); one Evaluation is yielded per
+    chunk, so memory holds one chunk and its results at a time.
+    """
+    for chunk in grasps:
+        yield evaluate(chunk, method, **options)

@@ -229,6 +229,8 @@ class Grasp:
         """The same grasps with another batch shape."""
         if len(shape) == 1 and isinstance(shape[0], tuple):
             shape = shape[0]
+        if tuple(shape) == self.batch_shape:
+            return self
         return self._map(lambda a, tail: a.reshape(tuple(shape) + a.shape[a.ndim - tail :]))
 
     def __getitem__(self, index: Any) -> "Grasp":
@@ -243,8 +245,11 @@ class Grasp:
                  "torque_scale": 0, "center": 1, "tangents": 2}
         new = object.__new__(Grasp)
         for name, tail in tails.items():
-            array = np.array(fn(getattr(self, name), tail), dtype=np.float64)
-            array.setflags(write=False)
+            array = np.asarray(fn(getattr(self, name), tail))  # a view where possible
+            if not array.flags.c_contiguous:
+                array = array.copy()
+            if array.flags.writeable:
+                array.setflags(write=False)
             object.__setattr__(new, name, array)
         return new
 

@@ -68,6 +68,23 @@ def load_mesh(path: str | os.PathLike) -> MeshObject:
     return mesh_object(loaded, os.path.basename(path))
 
 
+def distinct_choices(rng: np.random.Generator, population: int, size: int, count: int) -> np.ndarray:
+    """(count, size) int array, each row ``size`` distinct draws from range(population).
+
+    Rows with a repeat are drawn again (few when size is much smaller than population), so memory
+    stays O(count x size).
+    """
+    if 2 * size > population:  # dense: a permutation per row
+        return np.argsort(rng.random((count, population)), axis=1)[:, :size]
+    chosen = rng.integers(0, population, size=(count, size))
+    while True:
+        ordered = np.sort(chosen, axis=1)
+        repeat = np.flatnonzero(np.any(ordered[:, 1:] == ordered[:, :-1], axis=1))
+        if repeat.size == 0:
+            return chosen
+        chosen[repeat] = rng.integers(0, population, size=(repeat.size, size))
+
+
 def facet_grasps(
     obj: MeshObject,
     fingers: int,
@@ -92,11 +109,7 @@ def facet_grasps(
     if fingers > faces:
         raise ValueError(f"fingers must be at most the number of faces ({faces}); got {fingers}.")
     rng = np.random.default_rng(seed)
-    # distinct faces per grasp: argsort of random keys is exact and vectorised
-    if faces <= 4096:
-        chosen = np.argsort(rng.random((count, faces)), axis=1)[:, :fingers]
-    else:
-        chosen = np.stack([rng.choice(faces, size=fingers, replace=False) for _ in range(count)])
+    chosen = distinct_choices(rng, faces, fingers, count)
     points = obj.mesh.triangles_center[chosen]
     normals = -obj.mesh.face_normals[chosen]
     return Grasp(points, normals, friction, max_force, min_force, obj.torque_scale, obj.center)

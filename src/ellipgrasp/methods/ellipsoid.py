@@ -14,6 +14,7 @@ to the boundary of the common set when the origin is inside it.
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -32,14 +33,21 @@ FLAT_TOLERANCE = 1e-10
 _CHUNK_ENTRIES = 2_000_000
 
 
+@functools.lru_cache(maxsize=64)
+def _combinations(contact_count: int, ellipsoid_count: int) -> np.ndarray:
+    rows = itertools.product(range(ellipsoid_count), repeat=contact_count)
+    table = np.array(list(rows), dtype=np.intp).reshape(-1, contact_count)
+    table.setflags(write=False)
+    return table
+
+
 def combinations(contact_count: int, ellipsoid_count: int) -> np.ndarray:
     """(k^m, m) int array: row j lists the ellipsoid k_i each contact uses in combination j.
 
     The order is lexicographic, so combination 0 uses every contact's first ellipsoid (the
     paper model's side ellipsoid S1, the most selective one, tried first for early rejection).
     """
-    rows = itertools.product(range(ellipsoid_count), repeat=contact_count)
-    return np.array(list(rows), dtype=np.intp).reshape(-1, contact_count)
+    return _combinations(int(contact_count), int(ellipsoid_count))
 
 
 def contact_terms(grasp: Grasp, cone: EllipsoidCone, space: str = "wrench"):
@@ -159,25 +167,39 @@ def _measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):
 
     d1 = np.where(flat, signed, d1)
     d2 = np.where(flat, signed, d2)
-    return e, d1, d2, signed, flat
+    # rejection margin -(e - m) / (2 |A c|): an upper bound of -distance where the origin is outside
+    with np.errstate(divide="ignore", invalid="ignore"):
+        margin = np.where(flat, d1, -(e_range - m) / (2.0 * np.linalg.norm(lam * g, axis=-1)))
+    return e, d1, d2, signed, flat, margin
 
 
-def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench") -> np.ndarray:
+def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", kernel: str = "auto") -> np.ndarray:
     """Force-closure verdicts by the quadratic inequalities alone, with early rejection.
 
-    Combinations are tested one at a time; a grasp leaves the batch at its first failed
-    inequality ``e_j < m``, so a clearly failing grasp costs one 6x6 solve.
+    Combinations are tested one at a time; a grasp leaves at its first failed inequality
+    ``e_j < m``, so a clearly failing grasp costs one 6x6 factorisation.
 
     Returns
     -------
     (...) bool array.
     """
     require_choice(space, "space", ("wrench", "force"))
+    require_choice(kernel, "kernel", KERNELS)
     cone = resolve_cone(cone)
     flat_grasp = grasp.reshape(-1)
-    centers, shapes = contact_terms(flat_grasp, cone, space)  # (B, m, k, D), (B, m, k, D, D)
     m = grasp.contact_count
     combos = combinations(m, cone.count)
+    if _use_numba(kernel, "exact"):
+        from . import _kernels
+
+        res, _ = _kernels.run(combos, _kernels.VERDICT, **_kernel_inputs(flat_grasp, cone, space))
+        verdict = res[:, 0] == 1.0
+        redo = np.flatnonzero(res[:, 2] == 1.0)
+        if redo.size:
+            verdict[redo] = _summaries(_reference_arrays(flat_grasp[redo], cone, space, "exact", combos), m,
+                                       True)["force_closure"]
+        return verdict.reshape(grasp.batch_shape)
+    centers, shapes = contact_terms(flat_grasp, cone, space)  # (B, m, k, D), (B, m, k, D, D)
     alive = np.arange(flat_grasp.size)
     idx = np.arange(m)
     for row in combos:
@@ -185,18 +207,100 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench") -
             break
         c = centers[alive[:, None], idx, row, :].sum(axis=-2)
         A_inv = shapes[alive[:, None], idx, row, :, :].sum(axis=-3)
-        try:
-            x = np.linalg.solve(A_inv, c[..., None])[..., 0]
-            e = np.sum(c * x, axis=-1)
-            mu = np.linalg.eigvalsh(A_inv)
-            ok = (e < m) & (mu[..., 0] > FLAT_TOLERANCE * mu[..., -1])
-        except np.linalg.LinAlgError:
-            _, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
-            ok = ~flat & (np.sum(lam * g * g, axis=-1) < m)
-        alive = alive[ok]
+        _, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+        alive = alive[~flat & (np.sum(lam * g * g, axis=-1) < m)]
     verdict = np.zeros(flat_grasp.size, dtype=bool)
     verdict[alive] = True
     return verdict.reshape(grasp.batch_shape)
+
+
+KERNELS = ("auto", "numba", "numpy")
+
+
+def _reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confocal: str, combos: np.ndarray) -> dict:
+    """Per-combination e, d1, d2, distance (B, J) and flat (B, J) by eigen-decomposition (numpy)."""
+    m = flat_grasp.contact_count
+    J = len(combos)
+    B = flat_grasp.size
+    centers, shapes = contact_terms(flat_grasp, cone, space)
+    D = centers.shape[-1]
+    chunk = max(1, _CHUNK_ENTRIES // (J * D * D))
+    keys = ("e", "d1", "d2", "distance", "flat", "margin")
+    out = {key: np.empty((B, J), dtype=bool if key == "flat" else np.float64) for key in keys}
+    for start in range(0, B, chunk):
+        part = slice(start, min(B, start + chunk))
+        c, A_inv = _combine(centers[part], shapes[part], combos)
+        for key, value in zip(keys, _measures(A_inv, c, m, confocal)):
+            out[key][part] = value
+    return out
+
+
+def _summaries(per: dict, m: int, early: bool) -> dict:
+    """(B,) verdict and minima from per-combination arrays.
+
+    early: the verdict and d_min only, a rejected grasp getting the rejection margin of its first
+    failing combination (what the compiled kernel's summary mode returns).
+    """
+    fails = (per["e"] >= m) | per["flat"]
+    verdict = ~np.any(fails, axis=-1)
+    d_min = np.minimum(per["d1"], per["d2"]).min(axis=-1)
+    if early:
+        first = np.argmax(fails, axis=-1)
+        margin = np.take_along_axis(per["margin"], first[:, None], axis=-1)[:, 0]
+        return {"force_closure": verdict, "d_min": np.where(verdict, d_min, margin)}
+    return {"force_closure": verdict, "d1": per["d1"].min(axis=-1), "d2": per["d2"].min(axis=-1), "d_min": d_min,
+            "distance": per["distance"].min(axis=-1)}
+
+
+def _kernel_inputs(flat_grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
+    """Spatial wrench space: the kernel builds the terms itself; otherwise they are passed in."""
+    if space == "wrench" and flat_grasp.dim == 3:
+        return {"grasp": flat_grasp, "cone": cone}
+    centers, shapes = contact_terms(flat_grasp, cone, space)
+    return {"centers": np.ascontiguousarray(centers), "shapes": np.ascontiguousarray(shapes)}
+
+
+def _numba_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, early: bool) -> dict:
+    """The compiled kernel's results: (B,) summaries and, unless early, (B, J) per combination."""
+    from . import _kernels
+
+    mode = _kernels.SUMMARY if early else _kernels.FULL
+    res, per = _kernels.run(combos, mode, **_kernel_inputs(flat_grasp, cone, space))
+    if early:
+        out = {"force_closure": res[:, 0] == 1.0, "d_min": res[:, 1]}
+        status = res[:, 2]
+    else:
+        out = {"force_closure": res[:, 0] == 1.0, "d_min": res[:, 1], "d1": res[:, 2], "d2": res[:, 3],
+               "distance": res[:, 4], "e": per[:, :, 0], "c_d1": per[:, :, 1], "c_d2": per[:, :, 2],
+               "c_distance": per[:, :, 3]}
+        status = res[:, 5]
+    redo = np.flatnonzero(status == 1.0)
+    if redo.size:  # (nearly) singular matrices or unsettled roots: the reference decides
+        ref_per = _reference_arrays(flat_grasp[redo], cone, space, "exact", combos)
+        ref = _summaries(ref_per, flat_grasp.contact_count, early)
+        for key in ref:
+            out[key][redo] = ref[key]
+        if not early:
+            out["e"][redo], out["c_d1"][redo], out["c_d2"][redo], out["c_distance"][redo] = (
+                ref_per["e"], ref_per["d1"], ref_per["d2"], ref_per["distance"])
+    return out
+
+
+def numba_available() -> bool:
+    """Whether the compiled kernels can run (numba installed)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _use_numba(kernel: str, confocal: str) -> bool:
+    if kernel == "numba" and confocal != "exact":
+        raise ValueError("kernel 'numba' computes the exact confocal root only; use confocal='exact' or kernel='numpy'.")
+    if kernel == "numba" and not numba_available():
+        raise ValueError("kernel 'numba' needs the numba package: pip install numba.")
+    return kernel == "numba" or (kernel == "auto" and confocal == "exact" and numba_available())
 
 
 def evaluate_ellipsoid(
@@ -204,6 +308,8 @@ def evaluate_ellipsoid(
     cone="paper",
     space: str = "wrench",
     confocal: str = "exact",
+    early_rejection: bool = False,
+    kernel: str = "auto",
 ) -> Evaluation:
     """Judge grasps by the paper's ellipsoidal method.
 
@@ -215,6 +321,14 @@ def evaluate_ellipsoid(
     space : ``"wrench"`` (6-D spatial, 3-D planar) or ``"force"`` (resultant force only).
     confocal : ``"exact"`` (default: the confocal root of Eq. 30 by a 1-D search) or ``"paper"``
         (Eq. 31: only the three largest eigenvalues shifted; the exact root where Eq. 31 has none).
+    early_rejection : stop each grasp at its first failed inequality (the paper's quick rejection)
+        and return the verdict and d_min only (the fast path for large batches). Force-closure
+        grasps get their exact d_min; a rejected grasp gets the rejection margin
+        ``-(e_j - m) / (2 |A_j c_j|)`` of its first failing combination j, a negative upper bound
+        of its d_min (by convexity of e the distance to that ellipsoid is at least the margin).
+    kernel : ``"auto"`` (default: compiled numba kernels where numba is installed and confocal is
+        ``"exact"``), ``"numba"`` or ``"numpy"`` (the reference, by eigen-decomposition). Both give
+        the same verdicts and values to rounding.
 
     Returns
     -------
@@ -225,38 +339,29 @@ def evaluate_ellipsoid(
     """
     require_choice(space, "space", ("wrench", "force"))
     require_choice(confocal, "confocal", CONFOCAL_ROOTS)
+    require_choice(kernel, "kernel", KERNELS)
     cone = resolve_cone(cone)
+    use_numba = _use_numba(kernel, confocal)
+    early = bool(early_rejection)
     cone_option = cone.name if cone.name != "custom" else [list(t) for t in cone.ellipsoids]
-    options = {"cone": cone_option, "space": space, "confocal": confocal}
+    options = {"cone": cone_option, "space": space, "confocal": confocal, "early_rejection": early,
+               "kernel": "numba" if use_numba else "numpy"}
 
     m = grasp.contact_count
     combos = combinations(m, cone.count)
     J = len(combos)
     batch = grasp.batch_shape
     flat_grasp = grasp.reshape(-1)
-    B = flat_grasp.size
-    centers, shapes = contact_terms(flat_grasp, cone, space)
-    D = centers.shape[-1]
-    chunk = max(1, _CHUNK_ENTRIES // (J * D * D))
-    out = {key: np.empty((B, J)) for key in ("e", "d1", "d2", "distance")}
-    flat_out = np.empty((B, J), dtype=bool)
-    for start in range(0, B, chunk):
-        part = slice(start, min(B, start + chunk))
-        c, A_inv = _combine(centers[part], shapes[part], combos)
-        e, d1, d2, dist, flat = _measures(A_inv, c, m, confocal)
-        out["e"][part], out["d1"][part], out["d2"][part], out["distance"][part] = e, d1, d2, dist
-        flat_out[part] = flat
-    verdict = np.all((out["e"] < m) & ~flat_out, axis=-1)
-    d_min = np.minimum(out["d1"], out["d2"]).min(axis=-1)
-    extras = {
-        "d1": out["d1"].min(axis=-1).reshape(batch),
-        "d2": out["d2"].min(axis=-1).reshape(batch),
-        "d_min": d_min.reshape(batch),
-        "distance": out["distance"].min(axis=-1).reshape(batch),
-        "combination_e": out["e"].reshape(batch + (J,)),
-        "combination_d1": out["d1"].reshape(batch + (J,)),
-        "combination_d2": out["d2"].reshape(batch + (J,)),
-        "combination_distance": out["distance"].reshape(batch + (J,)),
-        "combinations": combos,
-    }
-    return Evaluation(verdict.reshape(batch), d_min.reshape(batch), "ellipsoid", options, extras)
+    if use_numba:
+        out = _numba_arrays(flat_grasp, cone, space, combos, early)
+        per = None if early else {"e": out["e"], "d1": out["c_d1"], "d2": out["c_d2"], "distance": out["c_distance"]}
+    else:
+        per = _reference_arrays(flat_grasp, cone, space, confocal, combos)
+        out = _summaries(per, m, early)
+        per = None if early else per
+    extras = {key: out[key].reshape(batch) for key in ("d1", "d2", "d_min", "distance") if key in out}
+    if per is not None:
+        for key in ("e", "d1", "d2", "distance"):
+            extras[f"combination_{key}"] = per[key].reshape(batch + (J,))
+    extras["combinations"] = combos
+    return Evaluation(out["force_closure"].reshape(batch), out["d_min"].reshape(batch), "ellipsoid", options, extras)

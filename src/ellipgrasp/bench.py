@@ -1,0 +1,170 @@
+"""``ellipgrasp bench``: throughput, latency, start-up and memory, against the polyhedral baseline
+in the same run, on a fixed seeded workload."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from .evaluate import evaluate
+from .machine import machine_info
+from .mesh import MeshObject, facet_grasps, mesh_object
+from .methods.ellipsoid import ellipsoid_force_closure
+from .paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
+from .progress import Progress
+from .tables import text_table
+from .timing import format_seconds, median_seconds
+
+#: Grasps per batch and polyhedral subsample per contact count (full and quick runs).
+FULL = {"batch": {3: 1_000_000, 4: 1_000_000, 5: 300_000}, "polyhedral": {3: 20, 4: 5, 5: 1}, "stream": 10_000_000}
+QUICK = {"batch": {3: 50_000, 4: 50_000, 5: 20_000}, "polyhedral": {3: 3, 4: 1, 5: 0}, "stream": 200_000}
+STREAM_CHUNK = 100_000
+
+
+def workload_object() -> MeshObject:
+    """The bunny when the paper extra is installed, else an icosphere."""
+    try:
+        from .mesh import bunny_object
+
+        return bunny_object()
+    except ValueError:
+        import trimesh
+
+        return mesh_object(trimesh.creation.icosphere(subdivisions=3, radius=0.05), "icosphere r=0.05 (no paper extra)")
+
+
+def _grasps(obj: MeshObject, fingers: int, count: int, seed: int):
+    return facet_grasps(obj, fingers, count, SPATIAL_FRICTION, SPATIAL_MAX_FORCE, 0.0, seed)
+
+
+def _rate(fn, count: int, repeats: int = 3) -> float:
+    """Median grasps per second of ``fn()`` over ``repeats`` runs (after one warm-up)."""
+    return count / median_seconds(fn, repeats=repeats, warmup=1)
+
+
+def _subprocess_seconds(code: str) -> float:
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    return time.perf_counter() - start
+
+
+STREAM_CODE = """
+import resource, sys, time
+import numpy as np
+from ellipgrasp import evaluate_stream
+from ellipgrasp.bench import _grasps, workload_object
+obj = workload_object()
+total, chunk = {total}, {chunk}
+start = time.perf_counter()
+count = closed = 0
+chunks = (_grasps(obj, 4, min(chunk, total - first), 7 + first // chunk) for first in range(0, total, chunk))
+for ev in evaluate_stream(chunks, early_rejection=True):
+    count += ev.force_closure.size
+    closed += int(ev.force_closure.sum())
+seconds = time.perf_counter() - start
+print(count, closed, seconds, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+"""
+
+
+def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
+    """Measure everything ``ellipgrasp bench`` reports; returns the figures as a dict."""
+    sizes = QUICK if quick else FULL
+    obj = workload_object()
+    results: dict = {
+        "workload": {"object": obj.name, "friction": SPATIAL_FRICTION, "max_force": SPATIAL_MAX_FORCE,
+                     "torque_scale": obj.torque_scale, "cone": "paper", "sides": SPATIAL_SIDES, "seed": seed,
+                     "batch": {str(k): v for k, v in sizes["batch"].items()}},
+        "grasps_per_second": {},
+        "fc_only_grasps_per_second": {},
+        "full_values_grasps_per_second": {},
+        "force_closure_share": {},
+        "polyhedral_seconds_per_grasp": {},
+        "speedup_vs_polyhedral": {},
+    }
+    evaluate(_grasps(obj, 4, 600, seed), early_rejection=True)  # compile or load the kernels
+    ellipsoid_force_closure(_grasps(obj, 4, 600, seed))
+    for fingers, count in sizes["batch"].items():
+        key = str(fingers)
+        if show:
+            print(f"ellipsoid, {fingers} contacts, {count} grasps ...", file=sys.stderr)
+        grasps = _grasps(obj, fingers, count, seed + fingers)
+        results["grasps_per_second"][key] = _rate(lambda: evaluate(grasps, early_rejection=True), count)
+        results["fc_only_grasps_per_second"][key] = _rate(lambda: ellipsoid_force_closure(grasps), count)
+        part = grasps[: max(1, count // 20)]
+        results["full_values_grasps_per_second"][key] = _rate(lambda: evaluate(part), part.size, repeats=1)
+        results["force_closure_share"][key] = float(evaluate(grasps, early_rejection=True).force_closure.mean())
+        n_poly = sizes["polyhedral"][fingers]
+        if n_poly:
+            times = []
+            with Progress(f"polyhedral, {fingers} contacts", n_poly, show) as bar:
+                for i in range(n_poly):
+                    one = grasps[i]
+                    start = time.perf_counter()
+                    evaluate(one, "polyhedral", sides=SPATIAL_SIDES)
+                    times.append(time.perf_counter() - start)
+                    bar.update()
+            poly = float(np.mean(times))
+            results["polyhedral_seconds_per_grasp"][key] = poly
+            results["speedup_vs_polyhedral"][key] = poly * results["grasps_per_second"][key]
+    one = _grasps(obj, 4, 1, seed + 99)[0]
+    evaluate(one)
+    results["single_grasp_us"] = median_seconds(lambda: evaluate(one), repeats=2001, warmup=50) * 1e6
+    results["single_grasp_fast_us"] = median_seconds(lambda: evaluate(one, early_rejection=True), repeats=2001,
+                                                     warmup=50) * 1e6
+    results["single_grasp_verdict_us"] = median_seconds(lambda: ellipsoid_force_closure(one), repeats=2001, warmup=50) * 1e6
+    if show:
+        print("start-up and streaming (subprocesses) ...", file=sys.stderr)
+    example = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "examples", "grasps.json")
+    cli = "from ellipgrasp.cli import main; main(['evaluate', %r])" % example if os.path.isfile(example) else \
+        "from ellipgrasp.cli import main; main(['evaluate', '--help'])"
+    _subprocess_seconds(cli)  # first run: fills the kernel cache if needed
+    results["cli_second_run_s"] = _subprocess_seconds(cli)
+    results["import_s"] = min(_subprocess_seconds("import ellipgrasp") for _ in range(3))
+    results["python_start_s"] = min(_subprocess_seconds("pass") for _ in range(3))
+    out = subprocess.run([sys.executable, "-c", STREAM_CODE.format(total=sizes["stream"], chunk=STREAM_CHUNK)],
+                         check=True, capture_output=True, text=True).stdout.split()
+    count, closed, seconds, peak = int(out[0]), int(out[1]), float(out[2]), float(out[3])
+    results["stream"] = {"grasps": count, "chunk": STREAM_CHUNK, "force_closure": closed, "seconds": seconds,
+                         "grasps_per_second_with_generation": count / seconds}
+    results["peak_memory_mb"] = peak
+    results["machine"] = machine_info()
+    return results
+
+
+def format_bench(results: dict) -> str:
+    """The figures as text tables."""
+    rows = []
+    for key in results["grasps_per_second"]:
+        poly = results["polyhedral_seconds_per_grasp"].get(key)
+        speed = results["speedup_vs_polyhedral"].get(key)
+        rows.append([key, f"{results['grasps_per_second'][key]:,.0f}", f"{results['fc_only_grasps_per_second'][key]:,.0f}",
+                     f"{results['full_values_grasps_per_second'][key]:,.0f}", f"{100 * results['force_closure_share'][key]:.1f} %",
+                     format_seconds(poly) if poly else "-", f"{speed:,.0f}" if speed else "-"])
+    w = results["workload"]
+    m = results["machine"]
+    lines = [
+        f"workload: {w['object']}, random facet grasps, friction {w['friction']}, max force {w['max_force']} N, "
+        f"torque scale {w['torque_scale']:.4g}, paper cone, seed {w['seed']}",
+        f"machine: {m['cpu']}, {m['cores']} cores, numpy {m['versions']['numpy']}, python {m['versions']['python']}",
+        "",
+        text_table(["contacts", "FC + d_min /s", "FC only /s", "all values /s", "FC share", "polyhedral /grasp",
+                    "speed-up"], rows),
+        "",
+        f"single 4-contact grasp: evaluate() {results['single_grasp_us']:.1f} us median (every value of all 16 "
+        f"combinations), early_rejection=True {results['single_grasp_fast_us']:.1f} us, verdict only "
+        f"{results['single_grasp_verdict_us']:.1f} us",
+        f"start-up: import ellipgrasp {results['import_s']:.2f} s (python alone {results['python_start_s']:.2f} s), "
+        f"second CLI run {results['cli_second_run_s']:.2f} s",
+        f"stream: {results['stream']['grasps']:,} grasps in chunks of {results['stream']['chunk']:,}, "
+        f"{results['stream']['seconds']:.1f} s with generation, peak memory {results['peak_memory_mb']:.0f} MB",
+    ]
+    return "\n".join(lines)
+
+
+def bench_json(results: dict) -> str:
+    return json.dumps(results, indent=2)

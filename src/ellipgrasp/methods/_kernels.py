@@ -1,0 +1,529 @@
+"""Compiled (numba) kernels of the ellipsoid method: one pass per grasp, no eigen-decomposition.
+
+Every GWS ellipsoid is handled through Cholesky factors of ``S = A_j^-1``:
+
+- ``e = c^T A c = |L^-1 c|^2`` and the verdict ``e < m`` (early rejection stops at the first
+  failure);
+- d1 along ``h = A c`` (Eq. 25): ``b = |h|``, ``a = |L^-1 h|^2 / |h|^2`` (Eq. 27);
+- d2: the confocal root s of ``c^T (S - s I)^-1 c = m`` (Eq. 30) by Newton on
+  ``psi(s) = 1 / f(s) - 1 / m``, which is concave (Cauchy-Schwarz), so after at most one
+  overshoot the iteration converges monotonically; a failed Cholesky of ``S - s I`` marks
+  ``s >= min eig(S)`` and triggers bisection;
+- the exact distance: t with ``z^T S z = m``, ``z = (S + t I)^-1 c`` (the Lagrange condition of the
+  GUIDE in matrix form), by Newton on ``F(t)^-1/2`` (a power mean of ``mu_k + t``, so concave),
+  distance ``|t| |z|``.
+
+A grasp whose matrices are (nearly) singular, or whose root iteration does not settle, gets
+status 1 and is recomputed by the reference implementation (numpy, eigen-decomposition).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+_MAX_ITER = 100
+_FLAT = 1e-10  # pivot^2 below this share of the largest diagonal entry: leave to the reference
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cholesky(S, L, D, shift, tol):
+    """L L^T = S + shift I from S's lower triangle. L's diagonal holds the reciprocals 1 / L_jj (the
+    solves multiply by them). False where a pivot is <= tol x the largest diagonal entry."""
+    big = 0.0
+    for j in range(D):
+        v = S[j, j] + shift
+        if v > big:
+            big = v
+    for j in range(D):
+        s = S[j, j] + shift
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > tol * big:
+            return False
+        inv = 1.0 / np.sqrt(s)
+        L[j, j] = inv
+        for i in range(j + 1, D):
+            t = S[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t * inv
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _forward(L, b, x, D):
+    """x = L^-1 b (L from _cholesky, reciprocal diagonal)."""
+    for i in range(D):
+        t = b[i]
+        for k in range(i):
+            t -= L[i, k] * x[k]
+        x[i] = t * L[i, i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _back(L, y, x, D):
+    """x = L^-T y (L from _cholesky, reciprocal diagonal)."""
+    for i in range(D - 1, -1, -1):
+        t = y[i]
+        for k in range(i + 1, D):
+            t -= L[k, i] * x[k]
+        x[i] = t * L[i, i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _dot(a, b, D):
+    t = 0.0
+    for i in range(D):
+        t += a[i] * b[i]
+    return t
+
+
+@njit(cache=True, error_model="numpy")
+def _distance(S, c, D, level, e, L2, z, q):
+    """Exact distance from the origin to the boundary (unsigned); -1.0 when it did not settle."""
+    scale = 0.0
+    for i in range(D):
+        scale += S[i, i]
+    scale /= D
+    t = 0.0
+    lo = -np.inf  # largest t known with phi < 0 (or infeasible)
+    hi = np.inf  # smallest t known with phi > 0
+    target = level ** -0.5
+    if e < level:
+        hi = 0.0
+    else:
+        lo = 0.0
+    for _ in range(_MAX_ITER):
+        if not _cholesky(S, L2, D, t, 0.0):
+            lo = t
+            t = 0.5 * (lo + hi)
+            continue
+        _forward(L2, c, q, D)
+        _back(L2, q, z, D)  # z = (S + tI)^-1 c
+        zz = _dot(z, z, D)
+        F = _dot(c, z, D) - t * zz  # z^T S z
+        _forward(L2, z, q, D)
+        _back(L2, q, q, D)  # q = (S + tI)^-1 z
+        zq = _dot(z, q, D)
+        dF = -2.0 * (zz - t * zq)
+        if F <= 0.0:
+            return -1.0
+        phi = F ** -0.5 - target
+        if phi < 0.0:
+            lo = t
+        elif phi > 0.0:
+            hi = t
+        else:
+            return abs(t) * np.sqrt(zz)
+        slope = -0.5 * F ** -1.5 * dF
+        new = t - phi / slope
+        if not (new > lo and new < hi):
+            if np.isfinite(lo) and np.isfinite(hi):
+                new = 0.5 * (lo + hi)
+            elif np.isfinite(hi):  # go left past the pole guard
+                new = hi - 2.0 * (abs(hi) + scale)
+            else:
+                new = lo + 2.0 * (abs(lo) + scale)
+        if abs(new - t) <= 4e-16 * (abs(t) + scale):
+            # next to a pole (x = mu_min + t tiny, estimated by -2F/F'), t's rounding would be
+            # amplified by scale / x in z: leave such grasps to the reference
+            if -2.0 * F / dF < 1e-6 * (abs(t) + scale):
+                return -1.0
+            return abs(new) * np.sqrt(zz)
+        t = new
+    return -1.0
+
+
+@njit(cache=True, error_model="numpy")
+def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
+    """Confocal root of Eq. 30; leaves u = (S - sI)^-1 c (the normal A2 c, unnormalised).
+
+    Needs e, hn = |A c|, h = A c and z = L^-1 h from the unshifted factor. False if unsettled.
+    """
+    # d2: confocal root s of f(s) = c^T (S - sI)^-1 c = level. Each step fits f by one pole and a
+    # constant, alpha / (beta - s) + gamma, to f, f' = |u|^2 and f''/2 = |v|^2 (u = (S - sI)^-1 c,
+    # v = L_s^-1 u) and takes the model's root: third order, so a few steps suffice. At s = 0 these
+    # are e, |h|^2 and |z|^2, already known. Bracket by the sign of f - level; a failed Cholesky of
+    # S - sI means s >= min eig(S).
+    scale = 0.0
+    for i in range(D):
+        scale += S[i, i]
+    scale /= D
+    x = 0.0  # where f, f1, f2 and u were last evaluated
+    lo = -np.inf  # f < level here
+    hi = np.inf  # f > level here, or infeasible
+    if inside:
+        lo = 0.0
+    else:
+        hi = 0.0
+    f = e
+    f1 = hn * hn
+    f2 = _dot(z, z, D)
+    for i in range(D):
+        u[i] = h[i]
+    settled = False
+    for _ in range(_MAX_ITER):
+        delta = f1 / f2  # distance to the model's pole
+        den = level - f + f1 * delta
+        new = x + delta - f1 * delta * delta / den if den > 0.0 else np.nan
+        if not (new > lo and new < hi):
+            if np.isfinite(lo) and np.isfinite(hi):
+                new = 0.5 * (lo + hi)
+            elif np.isfinite(lo):
+                new = lo + 2.0 * (abs(lo) + scale)
+            else:
+                new = hi - 2.0 * (abs(hi) + scale)
+        if abs(new - x) <= 1e-15 * (abs(x) + scale):
+            # next to the pole (mu_min - x tiny, estimated by f / f'), x's rounding would be amplified
+            # in u: leave such grasps to the reference
+            settled = f / f1 >= 1e-6 * (abs(x) + scale)
+            break
+        if not _cholesky(S, L2, D, -new, 0.0):
+            hi = new
+            continue
+        x = new
+        _forward(L2, c, q, D)
+        f = _dot(q, q, D)
+        _back(L2, q, u, D)  # u = (S - xI)^-1 c, the normal A2 c
+        f1 = _dot(u, u, D)
+        _forward(L2, u, q, D)
+        f2 = _dot(q, q, D)
+        if f < level:
+            lo = x
+        elif f > level:
+            hi = x
+        else:
+            settled = f / f1 >= 1e-6 * (abs(x) + scale)
+            break
+    return settled
+
+
+@njit(cache=True, error_model="numpy")
+def _combination(S, c, D, level, L, L2, y, h, z, q, u, out):
+    """All measures of one GWS ellipsoid: out = [e, d1, d2, signed distance, status]; returns e < level.
+
+    status: 0 done; 1 leave to the reference.
+    """
+    out[4] = 0.0
+    if not _cholesky(S, L, D, 0.0, _FLAT):
+        out[4] = 1.0
+        return False
+    _forward(L, c, y, D)
+    e = _dot(y, y, D)
+    out[0] = e
+    inside = e < level
+    _back(L, y, h, D)  # h = A c
+    hn = np.sqrt(_dot(h, h, D))
+    if hn == 0.0 or e < 1e-8 * level:  # origin at (or next to) the centre: directions degenerate
+        out[4] = 1.0
+        return inside
+    _forward(L, h, z, D)
+    a = _dot(z, z, D) / (hn * hn)
+    disc = hn * hn + a * (level - e)  # Eq. 27 along h, b = |h|
+    if not _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):  # reads z before it is reused
+        out[4] = 1.0
+        return inside
+    un = np.sqrt(_dot(u, u, D))
+    for i in range(D):
+        u[i] /= un
+    _forward(L, u, z, D)
+    a2 = _dot(z, z, D)
+    b2 = _dot(h, u, D)
+    disc2 = b2 * b2 + a2 * (level - e)
+    dist = _distance(S, c, D, level, e, L2, z, q)
+    if dist < 0.0:
+        out[4] = 1.0
+        return inside
+    # a line that misses the ellipsoid takes minus the exact distance (GUIDE)
+    out[1] = (np.sqrt(disc) - hn) / a if disc >= 0.0 else -dist
+    out[2] = (np.sqrt(disc2) - b2) / a2 if disc2 >= 0.0 else -dist
+    out[3] = dist if inside else -dist
+    return inside
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _assemble(centers, shapes, combos, j, S, c, D):
+    """Lower triangle of S = A_j^-1 = sum_i M_{i,k_i}, and c = c_j, for combination j."""
+    m = combos.shape[1]
+    for r in range(D):
+        c[r] = 0.0
+        for col in range(r + 1):
+            S[r, col] = 0.0
+    for i in range(m):
+        k = combos[j, i]
+        for r in range(D):
+            c[r] += centers[i, k, r]
+            for col in range(r + 1):
+                S[r, col] += shapes[i, k, r, col]
+
+
+@njit(cache=True, error_model="numpy")
+def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out):
+    """Every measure of every combination of grasp b. res[b] = [fc, d_min, d1, d2, distance, status];
+    per[b, j] = [e, d1, d2, distance]."""
+    J = combos.shape[0]
+    D = centers.shape[2]
+    closed = True
+    best1 = np.inf
+    best2 = np.inf
+    bestd = np.inf
+    for j in range(J):
+        _assemble(centers, shapes, combos, j, S, c, D)
+        inside = _combination(S, c, D, level, L, L2, y, h, z, q, u, out)
+        if out[4] == 1.0:
+            res[b, 5] = 1.0
+            return
+        for r in range(4):
+            per[b, j, r] = out[r]
+        best1 = min(best1, out[1])
+        best2 = min(best2, out[2])
+        bestd = min(bestd, out[3])
+        closed = closed and inside
+    res[b, 0] = 1.0 if closed else 0.0
+    res[b, 1] = min(best1, best2)
+    res[b, 2] = best1
+    res[b, 3] = best2
+    res[b, 4] = bestd
+    res[b, 5] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
+                   L2, y, q, u, Linv):
+    """Verdict with early rejection and, for force-closure grasps, d_min with pruning.
+
+    A combination's d1 and d2 are at least its exact distance, which is at least
+    ``(sqrt(|h|^2 + T (m - e)) - |h|) / T`` with h = A c and T = trace(A) >= max eig(A) (from
+    ``m = e(w) <= e + 2 |h| |w| + max eig(A) |w|^2`` on the boundary); d2 is computed only where that
+    bound is below the smallest value found so far, so d_min is exact. A rejected grasp gets the
+    rejection margin ``-(e - m) / (2 |h|)`` of its first failing combination.
+    res[b] = [fc, quality, status].
+    """
+    J = combos.shape[0]
+    D = centers.shape[2]
+    best = np.inf
+    for j in range(J):
+        S = Sj[j]
+        L = Lj[j]
+        c = cj[j]
+        _assemble(centers, shapes, combos, j, S, c, D)
+        if not _cholesky(S, L, D, 0.0, _FLAT):
+            res[b, 2] = 1.0
+            return
+        _forward(L, c, y, D)
+        e = _dot(y, y, D)
+        if verdict_only:
+            if e >= level:
+                res[b, 0] = 0.0
+                res[b, 2] = 0.0
+                return
+            continue
+        h = hj[j]
+        _back(L, y, h, D)  # h = A c
+        hn = np.sqrt(_dot(h, h, D))
+        if hn == 0.0 or e < 1e-8 * level:
+            res[b, 2] = 1.0
+            return
+        if e >= level:
+            res[b, 0] = 0.0
+            res[b, 1] = -(e - level) / (2.0 * hn)
+            res[b, 2] = 0.0
+            return
+        z = zj[j]
+        _forward(L, h, z, D)
+        a = _dot(z, z, D) / (hn * hn)
+        best = min(best, (np.sqrt(hn * hn + a * (level - e)) - hn) / a)
+        # T = trace(A) = |L^-1|_F^2
+        T = 0.0
+        for col in range(D):
+            for r in range(col, D):
+                t = 1.0 if r == col else 0.0
+                for k in range(col, r):
+                    t -= L[r, k] * Linv[k, col]
+                Linv[r, col] = t * L[r, r]
+                T += Linv[r, col] * Linv[r, col]
+        ej[j] = e
+        hnj[j] = hn
+        lbj[j] = (np.sqrt(hn * hn + T * (level - e)) - hn) / T
+    if not verdict_only:
+        for j in range(J):
+            if lbj[j] >= best:
+                continue
+            if not _confocal(Sj[j], cj[j], D, level, ej[j], True, hnj[j], hj[j], zj[j], L2, q, u):
+                res[b, 2] = 1.0
+                return
+            un = np.sqrt(_dot(u, u, D))
+            for i in range(D):
+                u[i] /= un
+            _forward(Lj[j], u, y, D)
+            a2 = _dot(y, y, D)
+            b2 = _dot(hj[j], u, D)
+            best = min(best, (np.sqrt(b2 * b2 + a2 * (level - ej[j])) - b2) / a2)
+    res[b, 0] = 1.0
+    res[b, 1] = best
+    res[b, 2] = 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cone_parameters(model, triples, mu, fmax, fmin, kk):
+    """(offset, tangential, normal) of ellipsoid kk: the formulas of ``cones.EllipsoidCone``
+    (0 paper Eqs. 15-16, 1 single inscribed, 2 custom triples)."""
+    if model == 0:
+        if kk == 0:
+            return fmax, mu * fmax / np.sqrt(2.0), fmax / np.sqrt(2.0)
+        return fmax / 2.0, fmax, fmax / 2.0
+    if model == 1:
+        c = min(fmax / 4.0, (fmax - fmin) / 2.0)
+        o = fmax - c
+        return o, mu * np.sqrt(max(o * o - c * c, 0.0)), c
+    return triples[kk, 0], triples[kk, 1], triples[kk, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _spatial_terms(P, N, center, gamma, model, triples, mu, fmax, fmin, b, centers, shapes, GG, gn, pv, k_from, k_to):
+    """centers (m, k, 6) = o G n and the lower triangles of shapes (m, k, 6, 6) =
+    a^2 G G^T + (c^2 - a^2) (G n)(G n)^T, for the ellipsoids k_from..k_to-1."""
+    m = P.shape[1]
+    g = gamma[b]
+    for i in range(m):
+        px, py, pz = P[b, i, 0] - center[b, 0], P[b, i, 1] - center[b, 1], P[b, i, 2] - center[b, 2]
+        nx, ny, nz = N[b, i, 0], N[b, i, 1], N[b, i, 2]
+        # G = [I; g [p]x];  G G^T = [[I, g [p]x^T], [g [p]x, g^2 (|p|^2 I - p p^T)]]
+        for r in range(6):
+            for col in range(6):
+                GG[r, col] = 0.0
+        for r in range(3):
+            GG[r, r] = 1.0
+        # g [p]x rows: (0, -pz, py), (pz, 0, -px), (-py, px, 0), and its transpose above
+        GG[3, 1], GG[3, 2] = -g * pz, g * py
+        GG[4, 0], GG[4, 2] = g * pz, -g * px
+        GG[5, 0], GG[5, 1] = -g * py, g * px
+        for r in range(3):
+            for col in range(3):
+                GG[col, 3 + r] = GG[3 + r, col]
+        pv[0], pv[1], pv[2] = px, py, pz
+        pp = px * px + py * py + pz * pz
+        for r in range(3):
+            for col in range(3):
+                GG[3 + r, 3 + col] = g * g * ((pp if r == col else 0.0) - pv[r] * pv[col])
+        gn[0], gn[1], gn[2] = nx, ny, nz
+        gn[3] = g * (py * nz - pz * ny)
+        gn[4] = g * (pz * nx - px * nz)
+        gn[5] = g * (px * ny - py * nx)
+        for kk in range(k_from, k_to):
+            o, ta, no = _cone_parameters(model, triples, mu[b, i], fmax[b, i], fmin[b, i], kk)
+            a2 = ta * ta
+            w = no * no - a2
+            for r in range(6):
+                centers[i, kk, r] = o * gn[r]
+                for col in range(r + 1):
+                    shapes[i, kk, r, col] = a2 * GG[r, col] + w * gn[r] * gn[col]
+
+
+#: Kernel modes: every value of every combination; verdict and d_min; verdict only.
+FULL, SUMMARY, VERDICT = 0, 1, 2
+
+
+@njit(cache=True, error_model="numpy")
+def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, fmin, k, centers_all, shapes_all,
+           combos, level, mode, res, per):
+    """Grasps start..stop-1: per-contact terms from the raw contacts (spatial) or given."""
+    J, m = combos.shape
+    D = 6 if spatial else centers_all.shape[3]
+    centers = np.empty((m, k, D))
+    shapes = np.empty((m, k, D, D))
+    GG = np.empty((6, 6))
+    gn = np.empty(6)
+    pv = np.empty(3)
+    S = np.empty((D, D))
+    L = np.zeros((D, D))
+    L2 = np.zeros((D, D))
+    c, y, h, z, q, u = np.empty(D), np.empty(D), np.empty(D), np.empty(D), np.empty(D), np.empty(D)
+    out = np.empty(5)
+    Sj = np.empty((J, D, D))
+    Lj = np.zeros((J, D, D))
+    cj, hj, zj = np.empty((J, D)), np.empty((J, D)), np.empty((J, D))
+    ej, hnj, lbj = np.empty(J), np.empty(J), np.empty(J)
+    Linv = np.zeros((D, D))
+    for b in range(start, stop):
+        if spatial and mode != FULL:
+            # the paper's quick rejection: the first combination (every contact's first ellipsoid)
+            # needs only the first ellipsoids' terms
+            _spatial_terms(P, N, center, gamma, model, triples, mu, fmax, fmin, b, centers, shapes, GG, gn, pv, 0, 1)
+            _assemble(centers, shapes, combos, 0, S, c, D)
+            if not _cholesky(S, L, D, 0.0, _FLAT):
+                res[b, 2] = 1.0
+                continue
+            _forward(L, c, y, D)
+            e = _dot(y, y, D)
+            if e >= level:
+                res[b, 0] = 0.0
+                res[b, 2] = 0.0
+                if mode == SUMMARY:
+                    _back(L, y, h, D)
+                    hn = np.sqrt(_dot(h, h, D))
+                    if hn == 0.0:
+                        res[b, 2] = 1.0
+                    res[b, 1] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
+                continue
+            _spatial_terms(P, N, center, gamma, model, triples, mu, fmax, fmin, b, centers, shapes, GG, gn, pv, 1, k)
+            C, M = centers, shapes
+        elif spatial:
+            _spatial_terms(P, N, center, gamma, model, triples, mu, fmax, fmin, b, centers, shapes, GG, gn, pv, 0, k)
+            C, M = centers, shapes
+        else:
+            C, M = centers_all[b], shapes_all[b]
+        if mode == FULL:
+            _grasp_full(C, M, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out)
+        else:
+            _grasp_summary(C, M, combos, level, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
+                           L2, y, q, u, Linv)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _parallel(blocks, spatial, P, N, center, gamma, model, triples, mu, fmax, fmin, k, centers_all, shapes_all,
+              combos, level, mode, res, per):
+    B = res.shape[0]
+    for blk in prange(blocks):
+        _range(blk * B // blocks, (blk + 1) * B // blocks, spatial, P, N, center, gamma, model, triples, mu, fmax,
+               fmin, k, centers_all, shapes_all, combos, level, mode, res, per)
+
+
+#: Below this many grasps the serial kernel runs (no thread start-up).
+PARALLEL_FROM = 512
+
+
+MODELS = {"paper": 0, "single": 1, "custom": 2}
+
+
+def run(combos, mode, grasp=None, cone=None, centers=None, shapes=None):
+    """Run a kernel on a flat batch.
+
+    Spatial wrench space: ``grasp`` (a Grasp with batch shape (B,)) and its EllipsoidCone ``cone``
+    (terms built in the kernel). Otherwise the per-contact terms centers (B, m, k, D) and shapes
+    (B, m, k, D, D).
+
+    Returns
+    -------
+    res : (B, 6) for FULL ([fc, d_min, d1, d2, distance, status]), (B, 3) otherwise ([fc, quality,
+        status]); per : (B, J, 4) for FULL ([e, d1, d2, distance]).
+    """
+    spatial = grasp is not None
+    B, m = (grasp.points.shape[:2] if spatial else centers.shape[:2])
+    J = len(combos)
+    res = np.zeros((B, 6 if mode == FULL else 3))
+    per = np.zeros((B, J, 4) if mode == FULL else (1, 1, 4))
+    d2, d3, d4, d5 = np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1, 1, 1))
+    if spatial:
+        triples = np.asarray(cone.ellipsoids, dtype=np.float64).reshape(-1, 3) if cone.name == "custom" else np.zeros((1, 3))
+        args = (True, grasp.points, grasp.normals, grasp.center, grasp.torque_scale, MODELS[cone.name], triples,
+                grasp.friction, grasp.max_force, grasp.min_force, cone.count, d4, d5)
+    else:
+        args = (False, d3, d3, d2, np.zeros(1), 0, np.zeros((1, 3)), d2, d2, d2, centers.shape[2], centers, shapes)
+    args = args + (combos, float(m), mode, res, per)
+    if B >= PARALLEL_FROM:
+        _parallel(min(B // 64, 256), *args)
+    else:
+        _range(0, B, *args)
+    return res, per

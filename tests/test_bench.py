@@ -1,0 +1,42 @@
+"""`ellipgrasp bench --quick --json` reports every figure; streaming and sampling helpers."""
+
+import json
+
+import numpy as np
+
+from conftest import random_grasps
+from ellipgrasp import evaluate, evaluate_stream
+from ellipgrasp.cli import main
+from ellipgrasp.mesh import distinct_choices
+
+
+def test_bench_quick_json_has_every_figure(capsys):
+    """The JSON object has the documented keys, keyed by contact count, with positive values."""
+    assert main(["bench", "--quick", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for key in ("grasps_per_second", "fc_only_grasps_per_second"):
+        assert set(data[key]) == {"3", "4", "5"} and all(v > 0 for v in data[key].values())
+    assert set(data["polyhedral_seconds_per_grasp"]) == {"3", "4"}
+    for m in ("3", "4"):
+        assert data["speedup_vs_polyhedral"][m] == data["polyhedral_seconds_per_grasp"][m] * data["grasps_per_second"][m]
+        assert data["speedup_vs_polyhedral"][m] > 1
+    assert data["single_grasp_us"] > 0 and 0 < data["peak_memory_mb"] < 4096
+    assert data["stream"]["grasps"] == 200_000
+
+
+def test_evaluate_stream_equals_one_batch():
+    """Chunks through evaluate_stream give what one batch gives."""
+    g = random_grasps(300, 4, seed=2)
+    whole = evaluate(g, early_rejection=True)
+    parts = list(evaluate_stream((g[i:i + 100] for i in range(0, 300, 100)), early_rejection=True))
+    np.testing.assert_array_equal(np.concatenate([p.force_closure for p in parts]), whole.force_closure)
+    np.testing.assert_allclose(np.concatenate([p.quality for p in parts]), whole.quality, rtol=1e-12)
+
+
+def test_distinct_choices_rows_have_no_repeats():
+    """Every row holds distinct indices, sparse and dense alike."""
+    rng = np.random.default_rng(0)
+    for population, size in ((50, 5), (6, 5)):
+        rows = distinct_choices(rng, population, size, 2000)
+        assert rows.shape == (2000, size) and rows.min() >= 0 and rows.max() < population
+        assert all(len(set(r)) == size for r in rows)

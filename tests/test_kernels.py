@@ -1,0 +1,90 @@
+"""The compiled kernels against the numpy reference (same verdicts, values to 1e-9 relative)."""
+
+import numpy as np
+import pytest
+
+from conftest import random_grasps
+from ellipgrasp import Grasp, ellipsoid_force_closure, evaluate
+from ellipgrasp.mesh import demo_object, facet_grasps
+
+pytest.importorskip("numba")
+
+KEYS = ("quality", "d1", "d2", "distance", "combination_e", "combination_d1", "combination_d2", "combination_distance")
+
+
+def assert_same(a, b, keys=KEYS, rtol=1e-9):
+    np.testing.assert_array_equal(a.force_closure, b.force_closure)
+    for key in keys:
+        x, y = getattr(a, key), getattr(b, key)
+        np.testing.assert_allclose(x, y, rtol=rtol, atol=1e-12 * max(1.0, float(np.max(np.abs(y)))), err_msg=key)
+
+
+@pytest.mark.parametrize("contacts", [3, 4, 5])
+def test_kernel_equals_reference_on_random_spatial_grasps(contacts):
+    """20,000 random 4-contact grasps (fewer for 3 and 5): every value within 1e-9 relative."""
+    count = 20_000 if contacts == 4 else 3000
+    g = random_grasps(count, contacts, seed=100 + contacts)
+    assert_same(evaluate(g, kernel="numba"), evaluate(g, kernel="numpy"))
+
+
+@pytest.mark.parametrize("cone", ["single", [(4.0, 1.5, 1.5), (3.0, 2.0, 2.0), (3.5, 1.0, 2.0)]])
+def test_kernel_other_cones_min_force_and_center(cone):
+    """Other cone models, per-contact minimum forces and a reference point."""
+    g = random_grasps(1500, 4, seed=7)
+    rng = np.random.default_rng(0)
+    g = Grasp(g.points, g.normals, rng.uniform(0.2, 1.0, (1500, 4)), 5.0, rng.uniform(0, 3, (1500, 4)),
+              torque_scale=1.7, center=[0.1, 0.2, -0.1])
+    assert_same(evaluate(g, cone=cone, kernel="numba"), evaluate(g, cone=cone, kernel="numpy"))
+
+
+@pytest.mark.parametrize("space", ["wrench", "force"])
+def test_kernel_planar_and_force_spaces(space):
+    """The generic kernel (terms computed in numpy) for planar and force-only spaces."""
+    rng = np.random.default_rng(3)
+    angles = rng.uniform(0, 2 * np.pi, size=(2000, 3))
+    p = np.stack([np.cos(angles), np.sin(angles)], -1)
+    n = -p + 0.3 * rng.normal(size=p.shape)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    g = Grasp(p, n, 0.5, 5.0)
+    assert_same(evaluate(g, space=space, kernel="numba"), evaluate(g, space=space, kernel="numpy"))
+    g3 = random_grasps(1000, 4, seed=4)
+    assert_same(evaluate(g3, space="force", kernel="numba"), evaluate(g3, space="force", kernel="numpy"))
+
+
+def test_early_rejection_keeps_force_closure_values_and_bounds_the_rest():
+    """With early rejection: same verdicts, the same d_min where force closure, and a negative
+    rejection margin above the full d_min elsewhere; numba and numpy agree."""
+    g = facet_grasps(demo_object(), 4, 5000, 0.5, 5.0, seed=1)
+    full = evaluate(g)
+    for kernel in ("numba", "numpy"):
+        fast = evaluate(g, early_rejection=True, kernel=kernel)
+        fc = full.force_closure
+        np.testing.assert_array_equal(fast.force_closure, fc)
+        np.testing.assert_allclose(fast.quality[fc], full.quality[fc], rtol=1e-9)
+        assert np.all(fast.quality[~fc] < 0) and np.all(fast.quality[~fc] >= full.quality[~fc] - 1e-12)
+    np.testing.assert_allclose(evaluate(g, early_rejection=True, kernel="numba").quality,
+                               evaluate(g, early_rejection=True, kernel="numpy").quality, rtol=1e-9)
+    assert set(fast.extras) == {"d_min", "combinations"}
+
+
+def test_verdict_kernel_and_fallback_for_degenerate_grasps():
+    """The verdict-only kernel equals the full verdict; degenerate grasps fall back to numpy."""
+    g = random_grasps(4000, 4, seed=9)
+    np.testing.assert_array_equal(ellipsoid_force_closure(g), evaluate(g).force_closure)
+    np.testing.assert_array_equal(ellipsoid_force_closure(g, kernel="numpy"), evaluate(g).force_closure)
+    p = np.array([[[0.0, 0, 1.0]] * 3, [[0.0, 0, 1.0], [0.0, 0, 0.0], [0.0, 0, -1.0]]])
+    n = np.array([[[0.0, 0, -1.0]] * 3, [[1.0, 0, 0], [0.0, 1.0, 0], [-1.0, 0, 0]]])
+    bad = Grasp(p, n, 0.5, 5.0)
+    assert_same(evaluate(bad, kernel="numba"), evaluate(bad, kernel="numpy"))
+    assert not ellipsoid_force_closure(bad).any()
+    assert np.all(np.isfinite(evaluate(bad, early_rejection=True).quality))
+
+
+def test_kernel_option_errors():
+    """kernel must be known; 'numba' computes only the exact confocal root."""
+    g = random_grasps(2, 3)
+    with pytest.raises(ValueError, match=r"kernel must be one of 'auto' \| 'numba' \| 'numpy'"):
+        evaluate(g, kernel="gpu")
+    with pytest.raises(ValueError, match="kernel 'numba' computes the exact confocal root only"):
+        evaluate(g, kernel="numba", confocal="paper")
+    assert evaluate(g, confocal="paper").options["kernel"] == "numpy"
