@@ -67,7 +67,14 @@ for ev in evaluate_stream(chunks, early_rejection=True):
     count += ev.force_closure.size
     closed += int(ev.force_closure.sum())
 seconds = time.perf_counter() - start
-print(count, closed, seconds, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+# VmHWM (peak resident set of this process image); ru_maxrss would keep the parent's peak across exec
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+try:
+    with open("/proc/self/status") as handle:
+        peak = next(float(line.split()[1]) / 1024.0 for line in handle if line.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    pass
+print(count, closed, seconds, peak)
 """
 
 
