@@ -79,7 +79,7 @@ def _dot(a, b, D):
     return t
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _distance(S, c, D, level, e, L2, z, q):
     """Exact distance from the origin to the boundary (unsigned); -1.0 when it did not settle."""
     scale = 0.0
@@ -116,8 +116,18 @@ def _distance(S, c, D, level, e, L2, z, q):
             hi = t
         else:
             return abs(t) * np.sqrt(zz)
-        slope = -0.5 * F ** -1.5 * dF
-        new = t - phi / slope
+        # model F by one double pole and a constant, alpha / (x0 + t)^2 + gamma, fitted to F, F' and
+        # F'' = 6 (z^T q - t |q|^2); its root is third order. Newton on phi where the fit fails.
+        d2F = 6.0 * (zq - t * _dot(q, q, D))
+        x = -3.0 * dF / d2F if d2F > 0.0 else -1.0
+        new = np.nan
+        if x > 0.0:
+            alpha = -0.5 * dF * x * x * x
+            rest = level - (F - alpha / (x * x))
+            if rest > 0.0:
+                new = t - x + np.sqrt(alpha / rest)
+        if not np.isfinite(new):
+            new = t - phi / (-0.5 * F ** -1.5 * dF)
         if not (new > lo and new < hi):
             if np.isfinite(lo) and np.isfinite(hi):
                 new = 0.5 * (lo + hi)
@@ -135,7 +145,7 @@ def _distance(S, c, D, level, e, L2, z, q):
     return -1.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
     """Confocal root of Eq. 30; leaves u = (S - sI)^-1 c (the normal A2 c, unnormalised).
 
@@ -199,7 +209,7 @@ def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
     return settled
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _combination(S, c, D, level, L, L2, y, h, z, q, u, out):
     """All measures of one GWS ellipsoid: out = [e, d1, d2, signed distance, status]; returns e < level.
 
@@ -258,12 +268,11 @@ def _assemble(centers, shapes, combos, j, S, c, D):
                 S[r, col] += shapes[i, k, r, col]
 
 
-@njit(cache=True, error_model="numpy")
-def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out):
+@njit(cache=True, inline="always", error_model="numpy")
+def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out, D):
     """Every measure of every combination of grasp b. res[b] = [fc, d_min, d1, d2, distance, status];
     per[b, j] = [e, d1, d2, distance]."""
     J = combos.shape[0]
-    D = centers.shape[2]
     closed = True
     best1 = np.inf
     best2 = np.inf
@@ -288,9 +297,9 @@ def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, L, L2, y, h, 
     res[b, 5] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
-                   L2, y, q, u, Linv):
+                   L2, y, q, u, Linv, D):
     """Verdict with early rejection and, for force-closure grasps, d_min with pruning.
 
     A combination's d1 and d2 are at least its exact distance, which is at least
@@ -298,10 +307,9 @@ def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj,
     ``m = e(w) <= e + 2 |h| |w| + max eig(A) |w|^2`` on the boundary); d2 is computed only where that
     bound is below the smallest value found so far, so d_min is exact. A rejected grasp gets the
     rejection margin ``-(e - m) / (2 |h|)`` of its first failing combination.
-    res[b] = [fc, quality, status].
+    res[b] = [fc, quality, status]. D is passed so that the spatial call site's literal 6 unrolls.
     """
     J = combos.shape[0]
-    D = centers.shape[2]
     best = np.inf
     for j in range(J):
         S = Sj[j]
@@ -451,18 +459,18 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
             # the paper's quick rejection: the first combination (every contact's first ellipsoid)
             # needs only the first ellipsoids' terms
             _spatial_terms(P, N, center, gamma, model, triples, mu, fmax, fmin, b, centers, shapes, GG, gn, pv, 0, 1)
-            _assemble(centers, shapes, combos, 0, S, c, D)
-            if not _cholesky(S, L, D, 0.0, _FLAT):
+            _assemble(centers, shapes, combos, 0, S, c, 6)
+            if not _cholesky(S, L, 6, 0.0, _FLAT):
                 res[b, 2] = 1.0
                 continue
-            _forward(L, c, y, D)
-            e = _dot(y, y, D)
+            _forward(L, c, y, 6)
+            e = _dot(y, y, 6)
             if e >= level:
                 res[b, 0] = 0.0
                 res[b, 2] = 0.0
                 if mode == SUMMARY:
-                    _back(L, y, h, D)
-                    hn = np.sqrt(_dot(h, h, D))
+                    _back(L, y, h, 6)
+                    hn = np.sqrt(_dot(h, h, 6))
                     if hn == 0.0:
                         res[b, 2] = 1.0
                     res[b, 1] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
@@ -474,11 +482,16 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
             C, M = centers, shapes
         else:
             C, M = centers_all[b], shapes_all[b]
-        if mode == FULL:
-            _grasp_full(C, M, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out)
+        if mode == FULL and spatial:
+            _grasp_full(C, M, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out, 6)
+        elif mode == FULL:
+            _grasp_full(C, M, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out, D)
+        elif spatial:
+            _grasp_summary(C, M, combos, level, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
+                           L2, y, q, u, Linv, 6)
         else:
             _grasp_summary(C, M, combos, level, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
-                           L2, y, q, u, Linv)
+                           L2, y, q, u, Linv, D)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
