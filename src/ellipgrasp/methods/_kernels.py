@@ -508,6 +508,10 @@ PARALLEL_FROM = 512
 
 
 MODELS = {"paper": 0, "single": 1, "custom": 2}
+#: Unused arguments (the kernels never write them).
+_PLACEHOLDERS = (np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1, 1, 1)))
+_NO_PER = np.zeros((1, 1, 4))
+_NO_TRIPLES = np.zeros((1, 3))
 
 
 def run(combos, mode, grasp=None, cone=None, centers=None, shapes=None):
@@ -525,15 +529,15 @@ def run(combos, mode, grasp=None, cone=None, centers=None, shapes=None):
     spatial = grasp is not None
     B, m = (grasp.points.shape[:2] if spatial else centers.shape[:2])
     J = len(combos)
-    res = np.zeros((B, 6 if mode == FULL else 3))
-    per = np.zeros((B, J, 4) if mode == FULL else (1, 1, 4))
-    d2, d3, d4, d5 = np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1, 1, 1))
+    res = np.empty((B, 6 if mode == FULL else 3))
+    per = np.empty((B, J, 4)) if mode == FULL else _NO_PER
+    d2, d3, d4, d5 = _PLACEHOLDERS
     if spatial:
-        triples = np.asarray(cone.ellipsoids, dtype=np.float64).reshape(-1, 3) if cone.name == "custom" else np.zeros((1, 3))
+        triples = np.asarray(cone.ellipsoids, dtype=np.float64).reshape(-1, 3) if cone.name == "custom" else _NO_TRIPLES
         args = (True, grasp.points, grasp.normals, grasp.center, grasp.torque_scale, MODELS[cone.name], triples,
                 grasp.friction, grasp.max_force, grasp.min_force, cone.count, d4, d5)
     else:
-        args = (False, d3, d3, d2, np.zeros(1), 0, np.zeros((1, 3)), d2, d2, d2, centers.shape[2], centers, shapes)
+        args = (False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, centers.shape[2], centers, shapes)
     args = args + (combos, float(m), mode, res, per)
     if B >= PARALLEL_FROM:
         _parallel(min(B // 64, 256), *args)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -192,7 +193,7 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", k
     if _use_numba(kernel, "exact"):
         from . import _kernels
 
-        res, _ = _kernels.run(combos, _kernels.VERDICT, **_kernel_inputs(flat_grasp, cone, space))
+        res, _ = _kernels.run(combos, _kernels.VERDICT, **_kernel_inputs(grasp, cone, space))
         verdict = res[:, 0] == 1.0
         redo = np.flatnonzero(res[:, 2] == 1.0)
         if redo.size:
@@ -252,20 +253,28 @@ def _summaries(per: dict, m: int, early: bool) -> dict:
             "distance": per["distance"].min(axis=-1)}
 
 
-def _kernel_inputs(flat_grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
+def _flat_arrays(grasp: Grasp) -> SimpleNamespace:
+    """Views of a grasp's arrays with one flat batch axis (cheaper than Grasp.reshape for one grasp)."""
+    lead = len(grasp.batch_shape)
+    view = {name: getattr(grasp, name).reshape((-1,) + getattr(grasp, name).shape[lead:])
+            for name in ("points", "normals", "center", "torque_scale", "friction", "max_force", "min_force")}
+    return SimpleNamespace(**view)
+
+
+def _kernel_inputs(grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
     """Spatial wrench space: the kernel builds the terms itself; otherwise they are passed in."""
-    if space == "wrench" and flat_grasp.dim == 3:
-        return {"grasp": flat_grasp, "cone": cone}
-    centers, shapes = contact_terms(flat_grasp, cone, space)
+    if space == "wrench" and grasp.dim == 3:
+        return {"grasp": _flat_arrays(grasp), "cone": cone}
+    centers, shapes = contact_terms(grasp.reshape(-1), cone, space)
     return {"centers": np.ascontiguousarray(centers), "shapes": np.ascontiguousarray(shapes)}
 
 
-def _numba_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, early: bool) -> dict:
+def _numba_arrays(grasp: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, early: bool) -> dict:
     """The compiled kernel's results: (B,) summaries and, unless early, (B, J) per combination."""
     from . import _kernels
 
     mode = _kernels.SUMMARY if early else _kernels.FULL
-    res, per = _kernels.run(combos, mode, **_kernel_inputs(flat_grasp, cone, space))
+    res, per = _kernels.run(combos, mode, **_kernel_inputs(grasp, cone, space))
     if early:
         out = {"force_closure": res[:, 0] == 1.0, "d_min": res[:, 1]}
         status = res[:, 2]
@@ -274,10 +283,10 @@ def _numba_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, combos: np
                "distance": res[:, 4], "e": per[:, :, 0], "c_d1": per[:, :, 1], "c_d2": per[:, :, 2],
                "c_distance": per[:, :, 3]}
         status = res[:, 5]
-    redo = np.flatnonzero(status == 1.0)
-    if redo.size:  # (nearly) singular matrices or unsettled roots: the reference decides
-        ref_per = _reference_arrays(flat_grasp[redo], cone, space, "exact", combos)
-        ref = _summaries(ref_per, flat_grasp.contact_count, early)
+    if status.max() == 1.0:  # (nearly) singular matrices or unsettled roots: the reference decides
+        redo = np.flatnonzero(status == 1.0)
+        ref_per = _reference_arrays(grasp.reshape(-1)[redo], cone, space, "exact", combos)
+        ref = _summaries(ref_per, grasp.contact_count, early)
         for key in ref:
             out[key][redo] = ref[key]
         if not early:
@@ -286,6 +295,7 @@ def _numba_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, combos: np
     return out
 
 
+@functools.lru_cache(maxsize=None)
 def numba_available() -> bool:
     """Whether the compiled kernels can run (numba installed)."""
     try:
@@ -351,12 +361,11 @@ def evaluate_ellipsoid(
     combos = combinations(m, cone.count)
     J = len(combos)
     batch = grasp.batch_shape
-    flat_grasp = grasp.reshape(-1)
     if use_numba:
-        out = _numba_arrays(flat_grasp, cone, space, combos, early)
+        out = _numba_arrays(grasp, cone, space, combos, early)
         per = None if early else {"e": out["e"], "d1": out["c_d1"], "d2": out["c_d2"], "distance": out["c_distance"]}
     else:
-        per = _reference_arrays(flat_grasp, cone, space, confocal, combos)
+        per = _reference_arrays(grasp.reshape(-1), cone, space, confocal, combos)
         out = _summaries(per, m, early)
         per = None if early else per
     extras = {key: out[key].reshape(batch) for key in ("d1", "d2", "d_min", "distance") if key in out}
