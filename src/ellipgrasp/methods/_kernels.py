@@ -185,9 +185,10 @@ def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
             else:
                 new = hi - 2.0 * (abs(hi) + scale)
         if abs(new - x) <= 1e-15 * (abs(x) + scale):
-            # next to the pole (mu_min - x tiny, estimated by f / f'), x's rounding would be amplified
-            # in u: leave such grasps to the reference
-            settled = f / f1 >= 1e-6 * (abs(x) + scale)
+            # next to the pole (mu_min - x tiny, estimated by f / f'), x's rounding is amplified in u
+            # (measured: 6e-8 relative in d2 at a gap of 1e-13 x scale, growing like its inverse
+            # square root): below 1e-7 x scale leave such grasps to the reference
+            settled = f / f1 >= 1e-7 * (abs(x) + scale)
             break
         if not _cholesky(S, L2, D, -new, 0.0):
             hi = new
@@ -204,7 +205,7 @@ def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
         elif f > level:
             hi = x
         else:
-            settled = f / f1 >= 1e-6 * (abs(x) + scale)
+            settled = f / f1 >= 1e-7 * (abs(x) + scale)
             break
     return settled
 
