@@ -10,6 +10,8 @@ import json
 import sys
 from typing import Sequence
 
+import numpy as np
+
 from .evaluate import evaluate
 from .grasp_io import read_grasps
 from .tables import text_table
@@ -40,7 +42,7 @@ def _evaluate_command(args: argparse.Namespace) -> int:
     headers = ["grasp", "contacts", "force closure", "quality"] + extra
     rows = []
     for name, grasp, ev in results:
-        for index in _indices(ev.force_closure.shape):
+        for index in np.ndindex(ev.force_closure.shape):
             row = [name + (f"[{','.join(map(str, index))}]" if index else ""), grasp.contact_count,
                    bool(ev.force_closure[index]), float(ev.quality[index])]
             row += [float(getattr(ev, key)[index]) for key in extra]
@@ -48,12 +50,6 @@ def _evaluate_command(args: argparse.Namespace) -> int:
     print(f"method: {args.method}  options: {results[0][2].options}")
     print(text_table(headers, rows))
     return 0
-
-
-def _indices(shape):
-    import itertools
-
-    return list(itertools.product(*(range(n) for n in shape))) if shape else [()]
 
 
 def _demo_command(args: argparse.Namespace) -> int:
