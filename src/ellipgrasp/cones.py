@@ -9,6 +9,7 @@ The common set of a model's ellipsoids approximates the truncated cone
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -99,6 +100,11 @@ def inscribed_ellipsoid(friction: np.ndarray, max_force: np.ndarray, min_force: 
     return o, a, c
 
 
+@functools.lru_cache(maxsize=None)
+def _named_cone(name: str) -> EllipsoidCone:
+    return EllipsoidCone(name)
+
+
 def resolve_cone(cone: Any) -> EllipsoidCone:
     """Accept ``"paper"``, ``"single"``, an :class:`EllipsoidCone`, or a list of triples."""
     if isinstance(cone, EllipsoidCone):
@@ -106,7 +112,7 @@ def resolve_cone(cone: Any) -> EllipsoidCone:
     if isinstance(cone, str):
         if cone not in CONE_NAMES:
             raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {cone!r}.")
-        return EllipsoidCone(cone)
+        return _named_cone(cone)
     if isinstance(cone, Sequence) or isinstance(cone, np.ndarray):
         try:
             triples = tuple(tuple(float(x) for x in row) for row in cone)

@@ -32,6 +32,11 @@ def _signature_defaults(method: str) -> tuple[tuple[str, Any], ...]:
     return tuple((p.name, p.default) for p in parameters)
 
 
+@functools.lru_cache(maxsize=None)
+def _option_names(method: str) -> frozenset[str]:
+    return frozenset(name for name, _ in _signature_defaults(method))
+
+
 def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluation:
     """Judge grasps: force closure and quality by the chosen method.
 
@@ -53,11 +58,12 @@ def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluat
     """
     if method not in METHODS:
         method_options(method)  # raises the message naming the methods
-    allowed = dict(_signature_defaults(method))
-    unknown = sorted(set(options) - set(allowed))
-    if unknown:
-        listed = ", ".join(allowed)
-        raise ValueError(f"option {unknown[0]!r} is not an option of method {method!r}; expected one of: {listed}.")
+    if options:
+        allowed = _option_names(method)
+        unknown = sorted(set(options) - allowed)
+        if unknown:
+            listed = ", ".join(name for name, _ in _signature_defaults(method))
+            raise ValueError(f"option {unknown[0]!r} is not an option of method {method!r}; expected one of: {listed}.")
     if not isinstance(grasp, Grasp):
         raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
     return METHODS[method](grasp, **options)

@@ -80,36 +80,152 @@ def _dot(a, b, D):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _distance(S, c, D, level, e, L2, z, q):
-    """Exact distance from the origin to the boundary (unsigned); -1.0 when it did not settle."""
+def _tridiagonal(S, c, D, W, a, b, ct, v):
+    """Householder reduction Q^T S Q = T (diagonal a, off-diagonal b[:D-1]) and ct = Q^T c, from S's
+    lower triangle. Every measure is invariant under Q, so the roots are found on T, where a shifted
+    factorisation costs O(D) instead of O(D^3)."""
+    for r in range(D):
+        ct[r] = c[r]
+        for col in range(r + 1):
+            W[r, col] = S[r, col]
+            W[col, r] = S[r, col]
+    for k in range(D - 2):
+        tail2 = 0.0  # squared norm below the subdiagonal
+        for i in range(k + 2, D):
+            tail2 += W[i, k] * W[i, k]
+        x0 = W[k + 1, k]
+        a[k] = W[k, k]
+        if tail2 == 0.0:  # already tridiagonal in this column
+            b[k] = x0
+            continue
+        alpha = -np.sqrt(x0 * x0 + tail2) if x0 >= 0.0 else np.sqrt(x0 * x0 + tail2)
+        vv = tail2 + (x0 - alpha) * (x0 - alpha)
+        b[k] = alpha
+        scale = 1.0 / np.sqrt(vv)
+        v[k + 1] = (x0 - alpha) * scale
+        for i in range(k + 2, D):
+            v[i] = W[i, k] * scale
+        # W <- H W H on the trailing block, H = I - 2 v v^T: W -= 2 (v p'^T + p' v^T), p' = p - (v.p) v
+        vp = 0.0
+        for i in range(k + 1, D):
+            t = 0.0
+            for j in range(k + 1, D):
+                t += W[i, j] * v[j]
+            W[i, k] = t  # p stored in the finished column
+            vp += v[i] * t
+        for i in range(k + 1, D):
+            W[i, k] -= vp * v[i]
+        for i in range(k + 1, D):
+            for j in range(k + 1, i + 1):
+                W[i, j] -= 2.0 * (v[i] * W[j, k] + W[i, k] * v[j])
+                W[j, i] = W[i, j]
+        vc = 0.0
+        for i in range(k + 1, D):
+            vc += v[i] * ct[i]
+        for i in range(k + 1, D):
+            ct[i] -= 2.0 * vc * v[i]
+    if D >= 2:
+        a[D - 2] = W[D - 2, D - 2]
+        b[D - 2] = W[D - 1, D - 2]
+    a[D - 1] = W[D - 1, D - 1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tri_factor(a, b, D, shift, tol, ip, lr):
+    """T + shift I = L diag(p) L^T (L unit lower bidiagonal, subdiagonal lr); ip = 1 / p.
+    False where a pivot is <= tol x the largest diagonal entry (tol 0: not positive definite).
+
+    The pivots come from the leading minors q_i = (a_i + shift) q_(i-1) - b_(i-1)^2 q_(i-2),
+    p_i = q_i / q_(i-1): the same recurrence as p_i = a_i + shift - b_(i-1)^2 / p_(i-1) multiplied
+    through, so as accurate, but its chain has no division (the divisions then run side by side).
+    """
+    big = 0.0
+    for i in range(D):
+        big = max(big, a[i] + shift)
+    lim = tol * big
+    q2 = 1.0
+    q1 = a[0] + shift
+    if not q1 > lim:
+        return False
+    ip[0] = 1.0 / q1
+    for i in range(1, D):
+        q = (a[i] + shift) * q1 - b[i - 1] * b[i - 1] * q2
+        if not q > lim * q1:
+            return False
+        ip[i] = q1 / q
+        q2 = q1
+        q1 = q
+    for i in range(D - 1):
+        lr[i] = b[i] * ip[i]
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tri_solve(ip, lr, r, y, x, D):
+    """x = (T + shift I)^-1 r from _tri_factor; returns r^T x. y is scratch (x may be r)."""
+    y[0] = r[0]
+    for i in range(1, D):
+        y[i] = r[i] - lr[i - 1] * y[i - 1]
+    quad = 0.0
+    for i in range(D):
+        quad += y[i] * y[i] * ip[i]
+    x[D - 1] = y[D - 1] * ip[D - 1]
+    for i in range(D - 2, -1, -1):
+        x[i] = y[i] * ip[i] - lr[i] * x[i + 1]
+    return quad
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tri_quad(ip, lr, r, y, D):
+    """r^T (T + shift I)^-1 r from _tri_factor."""
+    y[0] = r[0]
+    quad = y[0] * y[0] * ip[0]
+    for i in range(1, D):
+        y[i] = r[i] - lr[i - 1] * y[i - 1]
+        quad += y[i] * y[i] * ip[i]
+    return quad
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
+    """Exact distance from the origin to the boundary (unsigned), on the tridiagonal form; -1.0 when it
+    did not settle. Needs e, hh = |A c|^2 and f2 = c^T A^3 c (F, F' and F'' at t = 0)."""
     scale = 0.0
     for i in range(D):
-        scale += S[i, i]
+        scale += a[i]
     scale /= D
     t = 0.0
     lo = -np.inf  # largest t known with phi < 0 (or infeasible)
     hi = np.inf  # smallest t known with phi > 0
-    target = level ** -0.5
-    if e < level:
-        hi = 0.0
-    else:
-        lo = 0.0
-    for _ in range(_MAX_ITER):
-        if not _cholesky(S, L2, D, t, 0.0):
-            lo = t
-            t = 0.5 * (lo + hi)
-            continue
-        _forward(L2, c, q, D)
-        _back(L2, q, z, D)  # z = (S + tI)^-1 c
-        zz = _dot(z, z, D)
-        F = _dot(c, z, D) - t * zz  # z^T S z
-        _forward(L2, z, q, D)
-        _back(L2, q, q, D)  # q = (S + tI)^-1 z
-        zq = _dot(z, q, D)
-        dF = -2.0 * (zz - t * zq)
-        if F <= 0.0:
+    target = 1.0 / np.sqrt(level)
+    # at t = 0: z = A c, so F = e, F' = -2 |A c|^2, F'' = 6 c^T A^3 c
+    F, zz, dF, d2F = e, hh, -2.0 * hh, 6.0 * f2
+    step = np.inf  # the last model step (relative to the pole distance), inf after a bisection
+    for it in range(_MAX_ITER):
+        if it > 0:
+            if not _tri_factor(a, b, D, t, 0.0, ip, lr):
+                lo = t
+                t = 0.5 * (lo + hi)
+                step = np.inf
+                continue
+            cz = _tri_solve(ip, lr, c, y, z, D)  # z = (S + tI)^-1 c
+            zz = _dot(z, z, D)
+            F = cz - t * zz  # z^T S z
+            zq = _tri_solve(ip, lr, z, y, q, D)  # q = (S + tI)^-1 z
+            dF = -2.0 * (zz - t * zq)
+            d2F = 6.0 * (zq - t * _dot(q, q, D))
+        if F <= 0.0 or dF >= 0.0:
             return -1.0
-        phi = F ** -0.5 - target
+        pole = -2.0 * F / dF  # x = mu_min + t, the distance to the nearest pole, estimated
+        x = -3.0 * dF / d2F if d2F > 0.0 else -1.0  # the model's pole distance
+        if step <= 1e-6 * x:
+            # t came by a model step of at most 1e-6 of the model's pole distance: its third-order
+            # error puts t within about 1e-18 of that of the root, below rounding
+            if pole < 1e-6 * (abs(t) + scale):
+                return -1.0
+            return abs(t) * np.sqrt(zz)
+        rF = 1.0 / np.sqrt(F)
+        phi = rF - target
         if phi < 0.0:
             lo = t
         elif phi > 0.0:
@@ -118,17 +234,17 @@ def _distance(S, c, D, level, e, L2, z, q):
             return abs(t) * np.sqrt(zz)
         # model F by one double pole and a constant, alpha / (x0 + t)^2 + gamma, fitted to F, F' and
         # F'' = 6 (z^T q - t |q|^2); its root is third order. Newton on phi where the fit fails.
-        d2F = 6.0 * (zq - t * _dot(q, q, D))
-        x = -3.0 * dF / d2F if d2F > 0.0 else -1.0
         new = np.nan
         if x > 0.0:
             alpha = -0.5 * dF * x * x * x
             rest = level - (F - alpha / (x * x))
             if rest > 0.0:
                 new = t - x + np.sqrt(alpha / rest)
+        step = abs(new - t)  # nan (never small) unless the model gave the step
         if not np.isfinite(new):
-            new = t - phi / (-0.5 * F ** -1.5 * dF)
+            new = t + 2.0 * phi * F / (rF * dF)
         if not (new > lo and new < hi):
+            step = np.inf
             if np.isfinite(lo) and np.isfinite(hi):
                 new = 0.5 * (lo + hi)
             elif np.isfinite(hi):  # go left past the pole guard
@@ -136,9 +252,9 @@ def _distance(S, c, D, level, e, L2, z, q):
             else:
                 new = lo + 2.0 * (abs(lo) + scale)
         if abs(new - t) <= 4e-16 * (abs(t) + scale):
-            # next to a pole (x = mu_min + t tiny, estimated by -2F/F'), t's rounding would be
-            # amplified by scale / x in z: leave such grasps to the reference
-            if -2.0 * F / dF < 1e-6 * (abs(t) + scale):
+            # next to a pole, t's rounding would be amplified by scale / x in z: leave such grasps to
+            # the reference
+            if pole < 1e-6 * (abs(t) + scale):
                 return -1.0
             return abs(new) * np.sqrt(zz)
         t = new
@@ -146,19 +262,17 @@ def _distance(S, c, D, level, e, L2, z, q):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
-    """Confocal root of Eq. 30; leaves u = (S - sI)^-1 c (the normal A2 c, unnormalised).
-
-    Needs e, hn = |A c|, h = A c and z = L^-1 h from the unshifted factor. False if unsettled.
-    """
+def _confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
+    """Confocal root of Eq. 30 on the tridiagonal form; leaves u = (S - sI)^-1 c (the normal A2 c,
+    unnormalised). Needs e, h = A c and f2 = h^T A h at s = 0. False if unsettled."""
     # d2: confocal root s of f(s) = c^T (S - sI)^-1 c = level. Each step fits f by one pole and a
-    # constant, alpha / (beta - s) + gamma, to f, f' = |u|^2 and f''/2 = |v|^2 (u = (S - sI)^-1 c,
-    # v = L_s^-1 u) and takes the model's root: third order, so a few steps suffice. At s = 0 these
-    # are e, |h|^2 and |z|^2, already known. Bracket by the sign of f - level; a failed Cholesky of
-    # S - sI means s >= min eig(S).
+    # constant, alpha / (beta - s) + gamma, to f, f' = |u|^2 and f''/2 = u^T (S - sI)^-1 u
+    # (u = (S - sI)^-1 c) and takes the model's root: third order, so a few steps suffice. At s = 0
+    # these are e, |h|^2 and h^T A h, already known. Bracket by the sign of f - level; a failed
+    # factorisation of S - sI means s >= min eig(S).
     scale = 0.0
     for i in range(D):
-        scale += S[i, i]
+        scale += a[i]
     scale /= D
     x = 0.0  # where f, f1, f2 and u were last evaluated
     lo = -np.inf  # f < level here
@@ -168,8 +282,7 @@ def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
     else:
         hi = 0.0
     f = e
-    f1 = hn * hn
-    f2 = _dot(z, z, D)
+    f1 = _dot(h, h, D)
     for i in range(D):
         u[i] = h[i]
     settled = False
@@ -177,7 +290,8 @@ def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
         delta = f1 / f2  # distance to the model's pole
         den = level - f + f1 * delta
         new = x + delta - f1 * delta * delta / den if den > 0.0 else np.nan
-        if not (new > lo and new < hi):
+        model = new > lo and new < hi
+        if not model:
             if np.isfinite(lo) and np.isfinite(hi):
                 new = 0.5 * (lo + hi)
             elif np.isfinite(lo):
@@ -190,16 +304,19 @@ def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
             # square root): below 1e-7 x scale leave such grasps to the reference
             settled = f / f1 >= 1e-7 * (abs(x) + scale)
             break
-        if not _cholesky(S, L2, D, -new, 0.0):
+        if not _tri_factor(a, b, D, -new, 0.0, ip, lr):
             hi = new
             continue
+        step = abs(new - x) if model else np.inf
         x = new
-        _forward(L2, c, q, D)
-        f = _dot(q, q, D)
-        _back(L2, q, u, D)  # u = (S - xI)^-1 c, the normal A2 c
+        f = _tri_solve(ip, lr, c, y, u, D)  # u = (S - xI)^-1 c, the normal A2 c
         f1 = _dot(u, u, D)
-        _forward(L2, u, q, D)
-        f2 = _dot(q, q, D)
+        f2 = _tri_quad(ip, lr, u, y, D)
+        if step <= 1e-6 * (f1 / f2):
+            # a model step of at most 1e-6 of the model's pole distance (f' / (f''/2)): x is within
+            # about 1e-18 of that of the root (third order), below rounding
+            settled = f / f1 >= 1e-7 * (abs(x) + scale)
+            break
         if f < level:
             lo = x
         elif f > level:
@@ -211,44 +328,52 @@ def _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _combination(S, c, D, level, L, L2, y, h, z, q, u, out):
+def _line(a, b, D, level, e, h, hn, g, ip, lr, y):
+    """Signed distance along the unit direction g from the origin to the boundary (Eq. 27 with a =
+    g^T A g, b = h.g); np.nan where the line misses (the caller puts minus the distance there)."""
+    aa = _tri_quad(ip, lr, g, y, D)
+    bb = _dot(h, g, D)
+    disc = bb * bb + aa * (level - e)
+    return (np.sqrt(disc) - bb) / aa if disc >= 0.0 else np.nan
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
     """All measures of one GWS ellipsoid: out = [e, d1, d2, signed distance, status]; returns e < level.
 
     status: 0 done; 1 leave to the reference.
     """
     out[4] = 0.0
-    if not _cholesky(S, L, D, 0.0, _FLAT):
+    _tridiagonal(S, c, D, W, ta, tb, ct, q)
+    if not _tri_factor(ta, tb, D, 0.0, _FLAT, ip, lr):
         out[4] = 1.0
         return False
-    _forward(L, c, y, D)
-    e = _dot(y, y, D)
+    e = _tri_solve(ip, lr, ct, y, h, D)  # h = A c
     out[0] = e
     inside = e < level
-    _back(L, y, h, D)  # h = A c
     hn = np.sqrt(_dot(h, h, D))
     if hn == 0.0 or e < 1e-8 * level:  # origin at (or next to) the centre: directions degenerate
         out[4] = 1.0
         return inside
-    _forward(L, h, z, D)
-    a = _dot(z, z, D) / (hn * hn)
-    disc = hn * hn + a * (level - e)  # Eq. 27 along h, b = |h|
-    if not _confocal(S, c, D, level, e, inside, hn, h, z, L2, q, u):  # reads z before it is reused
+    f2 = _tri_quad(ip, lr, h, y, D)  # h^T A h
+    for i in range(D):
+        z[i] = h[i] / hn
+    d1 = _line(ta, tb, D, level, e, h, hn, z, ip, lr, y)
+    if not _confocal(ta, tb, ct, D, level, e, inside, h, f2, ip, lr, y, u):
         out[4] = 1.0
         return inside
     un = np.sqrt(_dot(u, u, D))
     for i in range(D):
         u[i] /= un
-    _forward(L, u, z, D)
-    a2 = _dot(z, z, D)
-    b2 = _dot(h, u, D)
-    disc2 = b2 * b2 + a2 * (level - e)
-    dist = _distance(S, c, D, level, e, L2, z, q)
+    _tri_factor(ta, tb, D, 0.0, 0.0, ip, lr)
+    d2 = _line(ta, tb, D, level, e, h, hn, u, ip, lr, y)
+    dist = _distance(ta, tb, ct, D, level, e, hn * hn, f2, ip, lr, y, z, q)
     if dist < 0.0:
         out[4] = 1.0
         return inside
     # a line that misses the ellipsoid takes minus the exact distance (GUIDE)
-    out[1] = (np.sqrt(disc) - hn) / a if disc >= 0.0 else -dist
-    out[2] = (np.sqrt(disc2) - b2) / a2 if disc2 >= 0.0 else -dist
+    out[1] = d1 if np.isfinite(d1) else -dist
+    out[2] = d2 if np.isfinite(d2) else -dist
     out[3] = dist if inside else -dist
     return inside
 
@@ -270,9 +395,9 @@ def _assemble(centers, shapes, combos, j, S, c, D):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out, D):
-    """Every measure of every combination of grasp b. res[b] = [fc, d_min, d1, d2, distance, status];
-    per[b, j] = [e, d1, d2, distance]."""
+def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, W, ta, tb, ct, ip, lr, y, h, z, q, u, out, D):
+    """Every measure of every combination of grasp b. res[:, b] = [fc, d_min, d1, d2, distance, status];
+    per[:, b, j] = [e, d1, d2, distance]."""
     J = combos.shape[0]
     closed = True
     best1 = np.inf
@@ -280,27 +405,27 @@ def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, L, L2, y, h, 
     bestd = np.inf
     for j in range(J):
         _assemble(centers, shapes, combos, j, S, c, D)
-        inside = _combination(S, c, D, level, L, L2, y, h, z, q, u, out)
+        inside = _combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out)
         if out[4] == 1.0:
-            res[b, 5] = 1.0
+            res[5, b] = 1.0
             return
         for r in range(4):
-            per[b, j, r] = out[r]
+            per[r, b, j] = out[r]
         best1 = min(best1, out[1])
         best2 = min(best2, out[2])
         bestd = min(bestd, out[3])
         closed = closed and inside
-    res[b, 0] = 1.0 if closed else 0.0
-    res[b, 1] = min(best1, best2)
-    res[b, 2] = best1
-    res[b, 3] = best2
-    res[b, 4] = bestd
-    res[b, 5] = 0.0
+    res[0, b] = 1.0 if closed else 0.0
+    res[1, b] = min(best1, best2)
+    res[2, b] = best1
+    res[3, b] = best2
+    res[4, b] = bestd
+    res[5, b] = 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
-                   L2, y, q, u, Linv, D):
+                   W, ta, tb, ct, ip, lr, y, q, u, Linv, D):
     """Verdict with early rejection and, for force-closure grasps, d_min with pruning.
 
     A combination's d1 and d2 are at least its exact distance, which is at least
@@ -308,7 +433,7 @@ def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj,
     ``m = e(w) <= e + 2 |h| |w| + max eig(A) |w|^2`` on the boundary); d2 is computed only where that
     bound is below the smallest value found so far, so d_min is exact. A rejected grasp gets the
     rejection margin ``-(e - m) / (2 |h|)`` of its first failing combination.
-    res[b] = [fc, quality, status]. D is passed so that the spatial call site's literal 6 unrolls.
+    res[:, b] = [fc, quality, status]. D is passed so that the spatial call site's literal 6 unrolls.
     """
     J = combos.shape[0]
     best = np.inf
@@ -318,26 +443,26 @@ def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj,
         c = cj[j]
         _assemble(centers, shapes, combos, j, S, c, D)
         if not _cholesky(S, L, D, 0.0, _FLAT):
-            res[b, 2] = 1.0
+            res[2, b] = 1.0
             return
         _forward(L, c, y, D)
         e = _dot(y, y, D)
         if verdict_only:
             if e >= level:
-                res[b, 0] = 0.0
-                res[b, 2] = 0.0
+                res[0, b] = 0.0
+                res[2, b] = 0.0
                 return
             continue
         h = hj[j]
         _back(L, y, h, D)  # h = A c
         hn = np.sqrt(_dot(h, h, D))
         if hn == 0.0 or e < 1e-8 * level:
-            res[b, 2] = 1.0
+            res[2, b] = 1.0
             return
         if e >= level:
-            res[b, 0] = 0.0
-            res[b, 1] = -(e - level) / (2.0 * hn)
-            res[b, 2] = 0.0
+            res[0, b] = 0.0
+            res[1, b] = -(e - level) / (2.0 * hn)
+            res[2, b] = 0.0
             return
         z = zj[j]
         _forward(L, h, z, D)
@@ -359,19 +484,30 @@ def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj,
         for j in range(J):
             if lbj[j] >= best:
                 continue
-            if not _confocal(Sj[j], cj[j], D, level, ej[j], True, hnj[j], hj[j], zj[j], L2, q, u):
-                res[b, 2] = 1.0
+            # d2 on the tridiagonal form (h and A c recomputed there; e and the verdict as above)
+            _tridiagonal(Sj[j], cj[j], D, W, ta, tb, ct, q)
+            if not _tri_factor(ta, tb, D, 0.0, 0.0, ip, lr):
+                res[2, b] = 1.0
+                return
+            e = _tri_solve(ip, lr, ct, y, zj[j], D)
+            h = zj[j]
+            hn = np.sqrt(_dot(h, h, D))
+            f2 = _tri_quad(ip, lr, h, y, D)
+            if not _confocal(ta, tb, ct, D, level, e, True, h, f2, ip, lr, y, u):
+                res[2, b] = 1.0
                 return
             un = np.sqrt(_dot(u, u, D))
             for i in range(D):
                 u[i] /= un
-            _forward(Lj[j], u, y, D)
-            a2 = _dot(y, y, D)
-            b2 = _dot(hj[j], u, D)
-            best = min(best, (np.sqrt(b2 * b2 + a2 * (level - ej[j])) - b2) / a2)
-    res[b, 0] = 1.0
-    res[b, 1] = best
-    res[b, 2] = 0.0
+            _tri_factor(ta, tb, D, 0.0, 0.0, ip, lr)
+            d2 = _line(ta, tb, D, level, e, h, hn, u, ip, lr, y)
+            if not np.isfinite(d2):
+                res[2, b] = 1.0
+                return
+            best = min(best, d2)
+    res[0, b] = 1.0
+    res[1, b] = best
+    res[2, b] = 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -437,7 +573,8 @@ FULL, SUMMARY, VERDICT = 0, 1, 2
 @njit(cache=True, error_model="numpy")
 def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, fmin, k, centers_all, shapes_all,
            combos, level, mode, res, per):
-    """Grasps start..stop-1: per-contact terms from the raw contacts (spatial) or given."""
+    """Grasps start..stop-1: per-contact terms from the raw contacts (spatial) or given. Returns the
+    number of grasps left to the reference (status 1)."""
     J, m = combos.shape
     D = 6 if spatial else centers_all.shape[3]
     centers = np.empty((m, k, D))
@@ -447,7 +584,8 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
     pv = np.empty(3)
     S = np.empty((D, D))
     L = np.zeros((D, D))
-    L2 = np.zeros((D, D))
+    W = np.empty((D, D))
+    ta, tb, ct, ip, lr = np.empty(D), np.zeros(D), np.empty(D), np.empty(D), np.zeros(D)
     c, y, h, z, q, u = np.empty(D), np.empty(D), np.empty(D), np.empty(D), np.empty(D), np.empty(D)
     out = np.empty(5)
     Sj = np.empty((J, D, D))
@@ -462,19 +600,19 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
             _spatial_terms(P, N, center, gamma, model, triples, mu, fmax, fmin, b, centers, shapes, GG, gn, pv, 0, 1)
             _assemble(centers, shapes, combos, 0, S, c, 6)
             if not _cholesky(S, L, 6, 0.0, _FLAT):
-                res[b, 2] = 1.0
+                res[2, b] = 1.0
                 continue
             _forward(L, c, y, 6)
             e = _dot(y, y, 6)
             if e >= level:
-                res[b, 0] = 0.0
-                res[b, 2] = 0.0
+                res[0, b] = 0.0
+                res[2, b] = 0.0
                 if mode == SUMMARY:
                     _back(L, y, h, 6)
                     hn = np.sqrt(_dot(h, h, 6))
                     if hn == 0.0:
-                        res[b, 2] = 1.0
-                    res[b, 1] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
+                        res[2, b] = 1.0
+                    res[1, b] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
                 continue
             _spatial_terms(P, N, center, gamma, model, triples, mu, fmax, fmin, b, centers, shapes, GG, gn, pv, 1, k)
             C, M = centers, shapes
@@ -484,24 +622,31 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
         else:
             C, M = centers_all[b], shapes_all[b]
         if mode == FULL and spatial:
-            _grasp_full(C, M, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out, 6)
+            _grasp_full(C, M, combos, level, b, res, per, S, c, W, ta, tb, ct, ip, lr, y, h, z, q, u, out, 6)
         elif mode == FULL:
-            _grasp_full(C, M, combos, level, b, res, per, S, c, L, L2, y, h, z, q, u, out, D)
+            _grasp_full(C, M, combos, level, b, res, per, S, c, W, ta, tb, ct, ip, lr, y, h, z, q, u, out, D)
         elif spatial:
             _grasp_summary(C, M, combos, level, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
-                           L2, y, q, u, Linv, 6)
+                           W, ta, tb, ct, ip, lr, y, q, u, Linv, 6)
         else:
             _grasp_summary(C, M, combos, level, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
-                           L2, y, q, u, Linv, D)
+                           W, ta, tb, ct, ip, lr, y, q, u, Linv, D)
+    flagged = 0
+    for b in range(start, stop):
+        if res[res.shape[0] - 1, b] == 1.0:
+            flagged += 1
+    return flagged
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _parallel(blocks, spatial, P, N, center, gamma, model, triples, mu, fmax, fmin, k, centers_all, shapes_all,
               combos, level, mode, res, per):
-    B = res.shape[0]
+    B = res.shape[1]
+    flagged = 0
     for blk in prange(blocks):
-        _range(blk * B // blocks, (blk + 1) * B // blocks, spatial, P, N, center, gamma, model, triples, mu, fmax,
-               fmin, k, centers_all, shapes_all, combos, level, mode, res, per)
+        flagged += _range(blk * B // blocks, (blk + 1) * B // blocks, spatial, P, N, center, gamma, model, triples,
+                          mu, fmax, fmin, k, centers_all, shapes_all, combos, level, mode, res, per)
+    return flagged
 
 
 #: Below this many grasps the serial kernel runs (no thread start-up).
@@ -511,37 +656,40 @@ PARALLEL_FROM = 512
 MODELS = {"paper": 0, "single": 1, "custom": 2}
 #: Unused arguments (the kernels never write them).
 _PLACEHOLDERS = (np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1, 1, 1)))
-_NO_PER = np.zeros((1, 1, 4))
+_NO_PER = np.zeros((4, 1, 1))
 _NO_TRIPLES = np.zeros((1, 3))
 
 
-def run(combos, mode, grasp=None, cone=None, centers=None, shapes=None):
+def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None):
     """Run a kernel on a flat batch.
 
-    Spatial wrench space: ``grasp`` (a Grasp with batch shape (B,)) and its EllipsoidCone ``cone``
-    (terms built in the kernel). Otherwise the per-contact terms centers (B, m, k, D) and shapes
+    Spatial wrench space: ``arrays`` (points (B, m, 3), normals (B, m, 3), center (B, 3),
+    torque_scale (B,), friction, max_force, min_force (B, m)) and the EllipsoidCone ``cone`` (terms
+    built in the kernel). Otherwise the per-contact terms centers (B, m, k, D) and shapes
     (B, m, k, D, D).
 
     Returns
     -------
-    res : (B, 6) for FULL ([fc, d_min, d1, d2, distance, status]), (B, 3) otherwise ([fc, quality,
-        status]); per : (B, J, 4) for FULL ([e, d1, d2, distance]).
+    res : (6, B) for FULL (rows fc, d_min, d1, d2, distance, status), (3, B) otherwise (rows fc,
+        quality, status); per : (4, B, J) for FULL (rows e, d1, d2, distance); flagged : int, the
+        number of grasps with status 1 (to be recomputed by the reference).
     """
-    spatial = grasp is not None
-    B, m = (grasp.points.shape[:2] if spatial else centers.shape[:2])
+    spatial = arrays is not None
+    B, m = (arrays[0].shape[:2] if spatial else centers.shape[:2])
     J = len(combos)
-    res = np.empty((B, 6 if mode == FULL else 3))
-    per = np.empty((B, J, 4)) if mode == FULL else _NO_PER
+    res = np.empty((6 if mode == FULL else 3, B))
+    per = np.empty((4, B, J)) if mode == FULL else _NO_PER
     d2, d3, d4, d5 = _PLACEHOLDERS
     if spatial:
         triples = np.asarray(cone.ellipsoids, dtype=np.float64).reshape(-1, 3) if cone.name == "custom" else _NO_TRIPLES
-        args = (True, grasp.points, grasp.normals, grasp.center, grasp.torque_scale, MODELS[cone.name], triples,
-                grasp.friction, grasp.max_force, grasp.min_force, cone.count, d4, d5)
+        points, normals, center, torque_scale, friction, max_force, min_force = arrays
+        args = (True, points, normals, center, torque_scale, MODELS[cone.name], triples, friction, max_force,
+                min_force, cone.count, d4, d5)
     else:
         args = (False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, centers.shape[2], centers, shapes)
     args = args + (combos, float(m), mode, res, per)
     if B >= PARALLEL_FROM:
-        _parallel(min(B // 64, 256), *args)
+        flagged = _parallel(min(B // 64, 256), *args)
     else:
-        _range(0, B, *args)
-    return res, per
+        flagged = _range(0, B, *args)
+    return res, per, flagged

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import functools
 import itertools
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -193,10 +192,10 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", k
     if _use_numba(kernel, "exact"):
         from . import _kernels
 
-        res, _ = _kernels.run(combos, _kernels.VERDICT, **_kernel_inputs(grasp, cone, space))
-        verdict = res[:, 0] == 1.0
-        redo = np.flatnonzero(res[:, 2] == 1.0)
-        if redo.size:
+        res, _, flagged = _kernels.run(combos, _kernels.VERDICT, **_kernel_inputs(grasp, cone, space))
+        verdict = res[0] == 1.0
+        if flagged:
+            redo = np.flatnonzero(res[2] == 1.0)
             verdict[redo] = _summaries(_reference_arrays(flat_grasp[redo], cone, space, "exact", combos), m,
                                        True)["force_closure"]
         return verdict.reshape(grasp.batch_shape)
@@ -253,46 +252,53 @@ def _summaries(per: dict, m: int, early: bool) -> dict:
             "distance": per["distance"].min(axis=-1)}
 
 
-def _flat_arrays(grasp: Grasp) -> SimpleNamespace:
-    """Views of a grasp's arrays with one flat batch axis (cheaper than Grasp.reshape for one grasp)."""
+_FLAT_NAMES = ("points", "normals", "center", "torque_scale", "friction", "max_force", "min_force")
+
+
+def _flat_arrays(grasp: Grasp) -> tuple:
+    """The arrays the spatial kernel reads (points, normals, center, torque_scale, friction,
+    max_force, min_force), as views with one flat batch axis (cheaper than Grasp.reshape)."""
     lead = len(grasp.batch_shape)
-    view = {name: getattr(grasp, name).reshape((-1,) + getattr(grasp, name).shape[lead:])
-            for name in ("points", "normals", "center", "torque_scale", "friction", "max_force", "min_force")}
-    return SimpleNamespace(**view)
+    if lead == 0:
+        return (grasp.points[None], grasp.normals[None], grasp.center[None], grasp.torque_scale[None],
+                grasp.friction[None], grasp.max_force[None], grasp.min_force[None])
+    views = []
+    for name in _FLAT_NAMES:
+        value = getattr(grasp, name)
+        views.append(value.reshape((-1,) + value.shape[lead:]))
+    return tuple(views)
 
 
 def _kernel_inputs(grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
     """Spatial wrench space: the kernel builds the terms itself; otherwise they are passed in."""
     if space == "wrench" and grasp.dim == 3:
-        return {"grasp": _flat_arrays(grasp), "cone": cone}
+        return {"arrays": _flat_arrays(grasp), "cone": cone}
     centers, shapes = contact_terms(grasp.reshape(-1), cone, space)
     return {"centers": np.ascontiguousarray(centers), "shapes": np.ascontiguousarray(shapes)}
 
 
-def _numba_arrays(grasp: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, early: bool) -> dict:
-    """The compiled kernel's results: (B,) summaries and, unless early, (B, J) per combination."""
+#: Rows of the compiled kernel's FULL result and per-combination result.
+_FULL_ROWS = ("force_closure", "d_min", "d1", "d2", "distance")
+_PER_ROWS = ("e", "d1", "d2", "distance")
+
+
+def _numba_arrays(grasp: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, early: bool):
+    """The compiled kernel's results, rows first: res (3, B) [fc, d_min, status] when early, else
+    (6, B) [fc, d_min, d1, d2, distance, status] and per (4, B, J) [e, d1, d2, distance]."""
     from . import _kernels
 
-    mode = _kernels.SUMMARY if early else _kernels.FULL
-    res, per = _kernels.run(combos, mode, **_kernel_inputs(grasp, cone, space))
-    if early:
-        out = {"force_closure": res[:, 0] == 1.0, "d_min": res[:, 1]}
-        status = res[:, 2]
-    else:
-        out = {"force_closure": res[:, 0] == 1.0, "d_min": res[:, 1], "d1": res[:, 2], "d2": res[:, 3],
-               "distance": res[:, 4], "e": per[:, :, 0], "c_d1": per[:, :, 1], "c_d2": per[:, :, 2],
-               "c_distance": per[:, :, 3]}
-        status = res[:, 5]
-    if status.max() == 1.0:  # (nearly) singular matrices or unsettled roots: the reference decides
-        redo = np.flatnonzero(status == 1.0)
+    res, per, flagged = _kernels.run(combos, _kernels.SUMMARY if early else _kernels.FULL,
+                                     **_kernel_inputs(grasp, cone, space))
+    if flagged:  # (nearly) singular matrices or unsettled roots: the reference decides
+        redo = np.flatnonzero(res[-1] == 1.0)
         ref_per = _reference_arrays(grasp.reshape(-1)[redo], cone, space, "exact", combos)
         ref = _summaries(ref_per, grasp.contact_count, early)
-        for key in ref:
-            out[key][redo] = ref[key]
+        for row, key in enumerate(_FULL_ROWS[:2] if early else _FULL_ROWS):
+            res[row, redo] = ref[key]
         if not early:
-            out["e"][redo], out["c_d1"][redo], out["c_d2"][redo], out["c_distance"][redo] = (
-                ref_per["e"], ref_per["d1"], ref_per["d2"], ref_per["distance"])
-    return out
+            for row, key in enumerate(_PER_ROWS):
+                per[row, redo] = ref_per[key]
+    return res, per
 
 
 @functools.lru_cache(maxsize=None)
@@ -362,15 +368,22 @@ def evaluate_ellipsoid(
     J = len(combos)
     batch = grasp.batch_shape
     if use_numba:
-        out = _numba_arrays(grasp, cone, space, combos, early)
-        per = None if early else {"e": out["e"], "d1": out["c_d1"], "d2": out["c_d2"], "distance": out["c_distance"]}
+        res, per = _numba_arrays(grasp, cone, space, combos, early)
+        rows = res.reshape(res.shape[:1] + batch)  # rows[k, ...]: a 0-d array for one grasp, as elsewhere
+        force_closure, d_min = rows[0, ...] == 1.0, rows[1, ...]
+        extras = {"d_min": d_min}
+        if not early:
+            extras = {"d1": rows[2, ...], "d2": rows[3, ...], "d_min": d_min, "distance": rows[4, ...]}
+            per_rows = per.reshape((4,) + batch + (J,))
+            for row, key in enumerate(_PER_ROWS):
+                extras["combination_" + key] = per_rows[row]
     else:
         per = _reference_arrays(grasp.reshape(-1), cone, space, confocal, combos)
         out = _summaries(per, m, early)
-        per = None if early else per
-    extras = {key: out[key].reshape(batch) for key in ("d1", "d2", "d_min", "distance") if key in out}
-    if per is not None:
-        for key in ("e", "d1", "d2", "distance"):
-            extras[f"combination_{key}"] = per[key].reshape(batch + (J,))
+        force_closure, d_min = out["force_closure"].reshape(batch), out["d_min"].reshape(batch)
+        extras = {key: out[key].reshape(batch) for key in ("d1", "d2", "d_min", "distance") if key in out}
+        if not early:
+            for key in _PER_ROWS:
+                extras[f"combination_{key}"] = per[key].reshape(batch + (J,))
     extras["combinations"] = combos
-    return Evaluation(out["force_closure"].reshape(batch), out["d_min"].reshape(batch), "ellipsoid", options, extras)
+    return Evaluation(force_closure, d_min, "ellipsoid", options, extras)
