@@ -8,7 +8,9 @@ from .evaluate import METHODS, evaluate, evaluate_stream, method_options
 from .evaluation import Evaluation
 from .grasp import Grasp
 from .methods.ellipsoid import ellipsoid_force_closure, evaluate_ellipsoid, gws_ellipsoids
+from .methods.exact import evaluate_exact
 from .methods.polyhedral import evaluate_polyhedral, polyhedral_epsilon, polyhedral_force_closure
+from .methods.sound import evaluate_sound
 
 __version__ = "0.1.0"
 
@@ -20,7 +22,9 @@ __all__ = [
     "ellipsoid_force_closure",
     "evaluate",
     "evaluate_ellipsoid",
+    "evaluate_exact",
     "evaluate_polyhedral",
+    "evaluate_sound",
     "evaluate_stream",
     "gws_ellipsoids",
     "method_options",

@@ -22,6 +22,10 @@ def _evaluate_command(args: argparse.Namespace) -> int:
     options = {}
     if args.method == "ellipsoid":
         options.update(cone=args.cone, space=args.space, confocal=args.confocal)
+    elif args.method == "exact":
+        options.update(norm=args.norm, space=args.space)
+    elif args.method == "sound":
+        options.update(space=args.space)
     else:
         options.update(sides=args.sides, norm=args.norm, space=args.space, test=args.test)
     results = []
@@ -77,6 +81,19 @@ def _reproduce_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _accuracy_command(args: argparse.Namespace) -> int:
+    from .accuracy import run_accuracy
+
+    results = run_accuracy(args.out, quick=args.quick, seed=args.seed, show=not args.no_progress)
+    print(f"report: {args.out}/report.md ({results['elapsed_s']:.0f} s)")
+    head = ["model", "object", "grasps", "agreement", "false pos.", "false neg.", "Pearson", "time/grasp"]
+    rows = [[h["model"], h["object"], h["grasps"], f"{100 * h['agreement']:.1f} %", f"{100 * h['false_positive_rate']:.1f} %",
+             f"{100 * h['false_negative_rate']:.1f} %", "-" if h["pearson"] is None else f"{h['pearson']:.3f}",
+             f"{1e6 * h['seconds_per_grasp']:.0f} us"] for h in results["headline"]]
+    print(text_table(head, rows))
+    return 0
+
+
 def _bench_command(args: argparse.Namespace) -> int:
     from .bench import bench_json, format_bench, run_bench
 
@@ -85,13 +102,21 @@ def _bench_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study_arguments(parser: argparse.ArgumentParser, out: str, quick_help: str) -> None:
+    """--out, --quick, --seed and --no-progress of the report-writing commands."""
+    parser.add_argument("--out", default=out, help=f"output folder (default: {out})")
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ellipgrasp", description="Force closure and grasp quality by ellipsoidal friction cones.")
     commands = parser.add_subparsers(dest="command", required=True)
 
     ev = commands.add_parser("evaluate", help="judge the grasps of a JSON file")
     ev.add_argument("file", help="JSON file of grasps (see the README)")
-    ev.add_argument("--method", choices=["ellipsoid", "polyhedral"], default="ellipsoid")
+    ev.add_argument("--method", choices=["ellipsoid", "polyhedral", "exact", "sound"], default="ellipsoid")
     ev.add_argument("--format", choices=["table", "json"], default="table")
     ev.add_argument("--space", choices=["wrench", "force"], default="wrench")
     ev.add_argument("--cone", choices=["paper", "single"], default="paper", help="ellipsoid cone model")
@@ -106,11 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(run=_demo_command)
 
     rep = commands.add_parser("reproduce", help="the paper's experiments as a report with figures")
-    rep.add_argument("--out", default="report", help="output folder (default: report)")
-    rep.add_argument("--quick", action="store_true", help="a smaller version in under a minute")
-    rep.add_argument("--seed", type=int, default=0)
-    rep.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    _study_arguments(rep, "report", "a smaller version in under a minute")
     rep.set_defaults(run=_reproduce_command)
+
+    acc = commands.add_parser("accuracy", help="fast methods against exact circular-cone references")
+    _study_arguments(acc, "accuracy", "one small configuration (seconds)")
+    acc.set_defaults(run=_accuracy_command)
 
     bench = commands.add_parser("bench", help="throughput, latency, start-up and memory against the polyhedral baseline")
     bench.add_argument("--json", action="store_true", help="print the figures as one JSON object")

@@ -9,12 +9,16 @@ from typing import Any, Callable, Iterable, Iterator
 from .evaluation import Evaluation
 from .grasp import Grasp
 from .methods.ellipsoid import evaluate_ellipsoid
+from .methods.exact import evaluate_exact
 from .methods.polyhedral import evaluate_polyhedral
+from .methods.sound import evaluate_sound
 
 #: Method name -> function(grasp, **options) -> Evaluation.
 METHODS: dict[str, Callable[..., Evaluation]] = {
     "ellipsoid": evaluate_ellipsoid,
     "polyhedral": evaluate_polyhedral,
+    "exact": evaluate_exact,
+    "sound": evaluate_sound,
 }
 
 
@@ -44,7 +48,9 @@ def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluat
     ----------
     grasp : Grasp
         One grasp or a batch (leading dimensions).
-    method : ``"ellipsoid"`` (the paper's method, default) or ``"polyhedral"`` (qhull baseline).
+    method : ``"ellipsoid"`` (the paper's method, default), ``"polyhedral"`` (qhull baseline),
+        ``"exact"`` (true circular cones: SOCP verdict, support-function epsilon with a certified
+        lower bound) or ``"sound"`` (inner ellipsoids: never optimistic against ``"exact"``).
     **options
         The method's options. ``"ellipsoid"``: ``cone="paper" | "single" | [(offset, tangential,
         normal), ...]``, ``space="wrench" | "force"``, ``confocal="exact" | "paper"``.

@@ -1,0 +1,168 @@
+"""The accuracy study (``ellipgrasp accuracy --out DIR``): fast methods against the exact references.
+
+Random facet grasps on the Stanford bunny (when the paper extra is installed) and on an icosphere,
+3, 4 and 5 contacts, several friction values, max force 5 N. Every method is compared with
+``method="exact"`` (circular cones: SOCP verdict, support-function L-infinity epsilon): verdict
+agreement, false-positive rate (says force closure, exact says not: optimistic), false-negative
+rate, Pearson and Spearman correlation of quality with the exact epsilon on the grasps both call
+force closure, and the time per grasp.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import trimesh
+from scipy import stats
+
+from .evaluate import evaluate
+from .mesh import MeshObject, bunny_object, facet_grasps, mesh_object
+from .tables import markdown_table
+
+#: name -> (method, options): the fast methods judged against the exact reference.
+MODELS = {
+    "ellipsoid paper (2 ellipsoids)": ("ellipsoid", {"cone": "paper"}),
+    "ellipsoid single (1 ellipsoid)": ("ellipsoid", {"cone": "single"}),
+    "sound (inner ellipsoids)": ("sound", {}),
+}
+FULL = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8)}
+QUICK = {"grasps": 40, "contacts": (4,), "frictions": (0.5,)}
+
+
+def study_objects() -> list[MeshObject]:
+    """The bunny (when pybullet is installed) and a unit icosphere."""
+    objects = [mesh_object(trimesh.creation.icosphere(subdivisions=3), "sphere")]
+    try:
+        objects.insert(0, bunny_object())
+    except ValueError:
+        pass
+    return objects
+
+
+def compare(fast, exact) -> dict:
+    """Verdict and quality agreement of one Evaluation against the exact one (same grasps)."""
+    a, b = np.asarray(fast.force_closure), np.asarray(exact.force_closure)
+    both = a & b
+    out = {
+        "grasps": int(a.size),
+        "exact_fc": int(b.sum()),
+        "agreement": float(np.mean(a == b)),
+        "false_positive_rate": float(np.mean(a & ~b)),
+        "false_negative_rate": float(np.mean(~a & b)),
+        "both_fc": int(both.sum()),
+        "pearson": None,
+        "spearman": None,
+    }
+    if both.sum() >= 3:
+        q, e = np.asarray(fast.quality)[both], np.asarray(exact.quality)[both]
+        out["pearson"] = float(np.corrcoef(q, e)[0, 1])
+        out["spearman"] = float(stats.spearmanr(q, e).statistic)
+    return out
+
+
+def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True) -> dict:
+    """Run the study; write ``report.md``, ``results.json`` and one scatter figure per model."""
+    settings = QUICK if quick else FULL
+    os.makedirs(out, exist_ok=True)
+    rows, scatter = [], {name: ([], [], [], []) for name in MODELS}
+    start = time.perf_counter()
+    for obj in study_objects():
+        for fingers in settings["contacts"]:
+            for friction in settings["frictions"]:
+                if show:
+                    print(f"{obj.name}, {fingers} contacts, friction {friction} ...", file=sys.stderr)
+                grasps = facet_grasps(obj, fingers, settings["grasps"], friction, 5.0, seed=seed + 100 * fingers)
+                t0 = time.perf_counter()
+                exact = evaluate(grasps, "exact")
+                exact_time = (time.perf_counter() - t0) / grasps.size
+                for name, (method, options) in MODELS.items():
+                    evaluate(grasps[:2], method, **options)  # compile / warm up
+                    t0 = time.perf_counter()
+                    fast = evaluate(grasps, method, **options)
+                    seconds = (time.perf_counter() - t0) / grasps.size
+                    row = {"object": "bunny" if "bunny" in obj.name.lower() else obj.name, "contacts": fingers, "friction": friction, "model": name,
+                           "seconds_per_grasp": seconds, "exact_seconds_per_grasp": exact_time, **compare(fast, exact)}
+                    rows.append(row)
+                    for store, value in zip(scatter[name], (fast.quality, exact.quality, fast.force_closure,
+                                                             exact.force_closure)):
+                        store.append(np.asarray(value))
+    figures = _figures(out, scatter)
+    results = {"settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
+               "rows": rows, "headline": headline(rows), "elapsed_s": time.perf_counter() - start,
+               "figures": figures}
+    with open(os.path.join(out, "results.json"), "w") as handle:
+        json.dump(results, handle, indent=2)
+    with open(os.path.join(out, "report.md"), "w") as handle:
+        handle.write(_markdown(results, quick))
+    return results
+
+
+def headline(rows: list[dict]) -> list[dict]:
+    """Per model, the row of 4-contact bunny grasps at friction 0.5 (the paper's setting), or the
+    first 4-contact row where the bunny is missing."""
+    out = []
+    for name in MODELS:
+        pick = [r for r in rows if r["model"] == name and r["contacts"] == 4 and r["friction"] == 0.5
+                and r["object"] == "bunny"] or [r for r in rows if r["model"] == name and r["contacts"] == 4]
+        if pick:
+            out.append(dict(pick[0]))
+    return out
+
+
+def _figures(out: str, scatter: dict) -> dict:
+    from .plot import _figure
+
+    names = {}
+    for index, (name, (q, e, a, b)) in enumerate(scatter.items()):
+        q, e, a, b = (np.concatenate(x) for x in (q, e, a, b))
+        fig = _figure(5.5, 4.5)
+        ax = fig.subplots()
+        for mask, label, color in ((a & b, "both force closure", "tab:green"), (a & ~b, "false positive", "tab:red"),
+                                   (~a & b, "false negative", "tab:purple")):
+            ax.scatter(e[mask], q[mask], s=8, color=color, label=f"{label} ({mask.sum()})")
+        ax.axhline(0.0, color="black", lw=0.8)
+        ax.set_xlabel("exact L-inf epsilon (circular cones) [wrench units]")
+        ax.set_ylabel("quality [wrench units]")
+        ax.set_title(name)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        file = f"accuracy_{index}.png"
+        fig.savefig(os.path.join(out, file), dpi=110)
+        names[name] = file
+    return names
+
+
+def _fmt(x, pct=False):
+    if x is None:
+        return "-"
+    return f"{100 * x:.1f} %" if pct else f"{x:.3f}"
+
+
+def _markdown(results: dict, quick: bool) -> str:
+    lines = ["# Accuracy against exact circular cones", "",
+             f"Command: `ellipgrasp accuracy{' --quick' if quick else ''}`; {results['elapsed_s']:.0f} s. Max force 5 N, "
+             "min force 0, L-infinity GWS, torque scale 1 / (largest vertex distance from the centre of mass).", "",
+             "## Headline (4 contacts, friction 0.5)", ""]
+    head = ["model", "object", "grasps", "agreement", "false positive", "false negative", "Pearson", "Spearman", "time / grasp"]
+    lines.append(markdown_table(head, [[h["model"], h["object"], h["grasps"], _fmt(h["agreement"], True),
+                                        _fmt(h["false_positive_rate"], True), _fmt(h["false_negative_rate"], True),
+                                        _fmt(h["pearson"]), _fmt(h["spearman"]), f"{1e6 * h['seconds_per_grasp']:.0f} us"]
+                                       for h in results["headline"]]))
+    lines += ["", "## Every configuration", ""]
+    head = ["object", "contacts", "friction", "model", "exact FC", "agreement", "FP", "FN", "Pearson", "Spearman",
+            "time / grasp", "exact time / grasp"]
+    lines.append(markdown_table(head, [[r["object"], r["contacts"], r["friction"], r["model"], r["exact_fc"],
+                                        _fmt(r["agreement"], True), _fmt(r["false_positive_rate"], True),
+                                        _fmt(r["false_negative_rate"], True), _fmt(r["pearson"]), _fmt(r["spearman"]),
+                                        f"{1e6 * r['seconds_per_grasp']:.0f} us",
+                                        f"{1e3 * r['exact_seconds_per_grasp']:.1f} ms"] for r in results["rows"]]))
+    lines += ["", "## Figures", ""]
+    lines += [f"![{name}]({file})" for name, file in results["figures"].items()]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["compare", "headline", "run_accuracy", "study_objects"]

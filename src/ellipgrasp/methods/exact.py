@@ -1,0 +1,370 @@
+"""Exact references for true circular friction cones (GUIDE section 4).
+
+Contact i's truncated cone ``C_i = {|f_t| <= mu f_n, min_force <= f_n <= max_force}`` has the support
+function ``h_i(v) = max_force sigma`` if ``sigma > 0`` else ``min_force sigma``, with
+``sigma = v.n + mu |v - (v.n) n|`` and ``v = G_i^T u``. The L-infinity GWS (Minkowski sum of the
+``G_i C_i``) has support ``h(u) = sum_i h_i``, the L1 GWS (hull of their union) ``max_i h_i``.
+
+- **Force closure** (the origin in the interior of the GWS) is decided by a second-order-cone
+  program: the largest r with ``+-r e_k`` in the GWS for every axis k (the GWS is convex, so it
+  holds the cross-polytope of radius r, and the origin is interior iff r > 0). Solved by Clarabel.
+- **Epsilon** ``= min over unit u of h(u)`` (signed distance from the origin to the boundary) is not
+  a convex problem: dense direction sampling, then a vectorised local search from the best samples.
+  The value found is an upper bound of the true minimum.
+- **Certified lower bounds**: ``r / sqrt(D)`` (the inradius of that cross-polytope, free with the
+  verdict) and, on request, the inscribed pyramid's qhull epsilon (its GWS lies inside the cone's).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import require_choice, require_positive_int
+from ..evaluation import Evaluation
+from ..grasp import Grasp
+from ..wrench import grasp_maps
+
+NORMS = ("linf", "l1")
+BOUNDS = ("axes", "pyramid")
+#: The SOCP's r (force units, relative to the largest max_force) above which a grasp is force closure.
+FC_TOLERANCE = 1e-6
+
+
+def _contact_data(grasp: Grasp, space: str):
+    """(B, m, D, d) grasp maps and (B, m, d) normals, (B, m) friction, max and min force."""
+    flat = grasp.reshape(-1)
+    G = grasp_maps(flat, space)
+    return G, flat.normals, flat.friction, flat.max_force, flat.min_force
+
+
+def support_function(grasp: Grasp, directions: np.ndarray, norm: str = "linf", space: str = "wrench") -> np.ndarray:
+    """h(u) of the exact GWS for each grasp and direction.
+
+    Parameters
+    ----------
+    grasp : Grasp, batch shape (...).
+    directions : (..., N, D) unit directions in wrench space (broadcast against the batch).
+    norm : ``"linf"`` (sum over contacts) or ``"l1"`` (max over contacts).
+
+    Returns
+    -------
+    (..., N) float, wrench units.
+    """
+    require_choice(norm, "norm", NORMS)
+    G, n, mu, fmax, fmin = _contact_data(grasp, space)
+    U = np.broadcast_to(np.asarray(directions, dtype=np.float64), grasp.batch_shape + np.shape(directions)[-2:])
+    U = U.reshape((-1,) + U.shape[-2:])
+    return _support(G, n, mu, fmax, fmin, U, norm).reshape(grasp.batch_shape + (U.shape[-2],))
+
+
+def _support(G, n, mu, fmax, fmin, U, norm):
+    """G (B, m, D, d), n (B, m, d), mu/fmax/fmin (B, m), U (B, ..., D) -> h (B, ...)."""
+    B, m, D, d = G.shape
+    inner = U.shape[1:-1]
+    flat = U.reshape(B, -1, D)
+    v = flat @ np.swapaxes(G, 1, 2).reshape(B, D, m * d)  # (B, N, m d): v_i = G_i^T u
+    vn = flat @ np.einsum("bmDd,bmd->bDm", G, n)  # (B, N, m): v_i . n_i
+    vv = np.square(v).reshape(B, -1, m, d).sum(axis=-1)
+    vt = np.sqrt(np.maximum(vv - vn * vn, 0.0))
+    sigma = vn + mu[:, None, :] * vt
+    h = np.where(sigma > 0.0, fmax[:, None, :] * sigma, fmin[:, None, :] * sigma)
+    h = h.sum(axis=-1) if norm == "linf" else h.max(axis=-1)
+    return h.reshape((B,) + inner)
+
+
+def _sample_directions(count: int, D: int, seed: int) -> np.ndarray:
+    """(count + 2D, D) unit directions: the 2D axis directions and ``count`` seeded random ones."""
+    rng = np.random.default_rng(seed)
+    U = rng.normal(size=(count, D))
+    U /= np.linalg.norm(U, axis=-1, keepdims=True)
+    return np.concatenate([np.eye(D), -np.eye(D), U])
+
+
+def search_directions(grasp: Grasp, norm: str = "linf", space: str = "wrench", samples: int = 2000,
+                      starts: int = 6, rounds: int = 120, seed: int = 0):
+    """Local minima of h(u) over unit u, by sampling and local search (epsilon is their minimum).
+
+    Each of the ``starts`` best sampled directions is refined by a (1+P) evolution strategy on the
+    sphere (24 proposals a round, the step grown by 1.5 on success and halved otherwise, from 0.2
+    down to 1e-9 rad); the search is vectorised over grasps and starts.
+
+    Returns
+    -------
+    values : (..., K) float, h at each start's final direction (upper bounds of the minimum).
+    directions : (..., K, D) float, those unit directions.
+    """
+    require_choice(norm, "norm", NORMS)
+    samples = require_positive_int(samples, "samples")
+    starts = require_positive_int(starts, "starts")
+    G, n, mu, fmax, fmin = _contact_data(grasp, space)
+    B, D = G.shape[0], G.shape[2]
+    rng = np.random.default_rng(seed)
+    U0 = _sample_directions(samples, D, seed)
+    K = min(starts, len(U0))
+    all_u = np.empty((B, K, D))
+    all_h = np.empty((B, K))
+    chunk = max(1, 2_000_000 // (len(U0) * G.shape[1] * 3))
+    for lo in range(0, B, chunk):
+        part = slice(lo, min(B, lo + chunk))
+        args = (G[part], n[part], mu[part], fmax[part], fmin[part])
+        h0 = _support(*args, np.broadcast_to(U0, (G[part].shape[0],) + U0.shape), norm)  # (b, N)
+        pick = np.argpartition(h0, K - 1, axis=1)[:, :K]
+        u = U0[pick]  # (b, K, D)
+        hu = np.take_along_axis(h0, pick, axis=1)
+        step = np.full(hu.shape, 0.2)
+        proposals = 24
+        for _ in range(rounds):
+            if np.all(step < 1e-9):
+                break
+            trial = u[:, :, None, :] + step[:, :, None, None] * rng.normal(size=u.shape[:2] + (proposals, D))
+            trial /= np.linalg.norm(trial, axis=-1, keepdims=True)
+            ht = _support(*args, trial, norm)  # (b, K, P)
+            j = np.argmin(ht, axis=-1)
+            hj = np.take_along_axis(ht, j[..., None], axis=-1)[..., 0]
+            better = hj < hu
+            u = np.where(better[..., None], np.take_along_axis(trial, j[..., None, None], axis=2)[:, :, 0], u)
+            hu = np.where(better, hj, hu)
+            step = np.where(better, np.minimum(step * 1.5, 0.5), step * 0.5)
+        all_h[part], all_u[part] = hu, u
+    return all_h.reshape(grasp.batch_shape + (-1,)), all_u.reshape(grasp.batch_shape + (-1, D))
+
+
+def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
+    """Largest r (clipped at 10 x max force) with +-r e_k in the exact GWS of one grasp, by Clarabel."""
+    import clarabel
+    from scipy import sparse
+
+    m, D, d = G.shape
+    L = 2 * D
+    # contact-frame force components (t..., n) -> world force: columns of the frame
+    frames = np.concatenate([tangents, n[:, None, :]], axis=1)  # (m, d, d): rows t1, (t2), n
+    W = np.einsum("mDd,mkd->mDk", G, frames)  # (m, D, d): wrench of each frame component
+    nf = m * d  # force variables per direction
+    use_lambda = norm == "l1"
+    per = nf + (m if use_lambda else 0)
+    nvar = 1 + L * per
+    cap = 10.0 * float(np.max(fmax))
+    rows_eq, rows_nn, rows_soc = [], [], []
+    b_eq, b_nn = [], []
+    for l in range(L):
+        p = np.zeros(D)
+        p[l % D] = 1.0 if l < D else -1.0
+        base = 1 + l * per
+        # sum_i W_i f_i - r p = 0
+        for r_ in range(D):
+            row = {0: -p[r_]}
+            for i in range(m):
+                for k in range(d):
+                    if W[i, r_, k] != 0.0:
+                        row[base + i * d + k] = W[i, r_, k]
+            rows_eq.append(row)
+            b_eq.append(0.0)
+        for i in range(m):
+            fn = base + i * d + d - 1
+            # f_n <= fmax (lambda fmax for L1): s = fmax - f_n >= 0
+            row = {fn: 1.0}
+            if use_lambda:
+                row[base + nf + i] = -fmax[i]
+                b_nn.append(0.0)
+            else:
+                b_nn.append(fmax[i])
+            rows_nn.append(row)
+            # f_n >= fmin (lambda fmin): s = f_n - fmin >= 0  ->  -f_n x <= -fmin
+            row = {fn: -1.0}
+            if use_lambda:
+                row[base + nf + i] = fmin[i]
+                b_nn.append(0.0)
+            else:
+                b_nn.append(-fmin[i])
+            rows_nn.append(row)
+            if use_lambda:
+                rows_nn.append({base + nf + i: -1.0})  # lambda >= 0
+                b_nn.append(0.0)
+            # (mu f_n, f_t) in the second-order cone: s = -A x with A = -[mu e_n; e_t]
+            soc = [{fn: -mu[i]}] + [{base + i * d + k: -1.0} for k in range(d - 1)]
+            rows_soc.append(soc)
+        if use_lambda:
+            rows_eq.append({base + nf + i: 1.0 for i in range(m)})
+            b_eq.append(1.0)
+    rows_nn.append({0: 1.0})  # r <= cap
+    b_nn.append(cap)
+    rows = rows_eq + rows_nn + [row for soc in rows_soc for row in soc]
+    b = np.array(b_eq + b_nn + [0.0] * sum(len(s) for s in rows_soc))
+    indptr_r, cols, vals = [0], [], []
+    for row in rows:
+        cols.extend(row.keys())
+        vals.extend(row.values())
+        indptr_r.append(len(cols))
+    A = sparse.csr_matrix((vals, cols, indptr_r), shape=(len(rows), nvar)).tocsc()
+    q = np.zeros(nvar)
+    q[0] = -1.0
+    P = sparse.csc_matrix((nvar, nvar))
+    cones = [clarabel.ZeroConeT(len(rows_eq)), clarabel.NonnegativeConeT(len(rows_nn))]
+    cones += [clarabel.SecondOrderConeT(d)] * len(rows_soc)
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    solution = clarabel.DefaultSolver(P, q, A, b, cones, settings).solve()
+    status = str(solution.status)
+    if "Solved" not in status:
+        raise RuntimeError(f"the force-closure SOCP did not solve ({status}).")
+    return max(0.0, float(solution.x[0]))
+
+
+def _solve(q, A, b, cones):
+    """Clarabel on dense data: min q.x s.t. A x + s = b, s in cones; the solution or None."""
+    import clarabel
+    from scipy import sparse
+
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    n = len(q)
+    solution = clarabel.DefaultSolver(sparse.csc_matrix((n, n)), q, sparse.csc_matrix(A), b, cones, settings).solve()
+    return solution if str(solution.status) == "Solved" else None
+
+
+def _tangent_step(G, n, tangents, mu, fmax, fmin, u0, norm):
+    """argmin of h(u) over the tangent plane u0.u = 1 (convex: an SOCP), or None where unbounded.
+
+    Variables [u (D), t (m), s (m)] (L1: t is one shared bound): t_i >= fmax_i sigma_i and
+    t_i >= fmin_i sigma_i with sigma_i = n_i.v_i + mu_i s_i, s_i >= |tangential part of v_i|,
+    v_i = G_i^T u.
+    """
+    import clarabel
+
+    m, D, d = G.shape
+    nt = 1 if norm == "l1" else m
+    nvar = D + nt + m
+    Gn = np.einsum("mDd,md->mD", G, n)  # n_i^T G_i^T as rows
+    Gt = np.einsum("mDd,mkd->mkD", G, tangents)  # (m, d-1, D)
+    eq = np.zeros((1, nvar))
+    eq[0, :D] = u0
+    nn_rows = []
+    for i in range(m):
+        ti = D + (0 if norm == "l1" else i)
+        for f in (fmax[i], fmin[i]):
+            # f sigma_i - t <= 0:  A x + s = 0 with s = t - f sigma_i >= 0
+            row = np.zeros(nvar)
+            row[:D] = f * Gn[i]
+            row[D + nt + i] = f * mu[i]
+            row[ti] = -1.0
+            nn_rows.append(row)
+    soc_rows = []
+    for i in range(m):
+        block = np.zeros((d, nvar))
+        block[0, D + nt + i] = -1.0  # s_i
+        block[1:, :D] = -Gt[i]
+        soc_rows.append(block)
+    A = np.vstack([eq, np.array(nn_rows)] + soc_rows)
+    b = np.zeros(len(A))
+    b[0] = 1.0
+    q = np.zeros(nvar)
+    q[D:D + nt] = 1.0
+    cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(len(nn_rows))] + [clarabel.SecondOrderConeT(d)] * m
+    solution = _solve(q, A, b, cones)
+    return None if solution is None else np.array(solution.x[:D])
+
+
+def _refine(G, n, tangents, mu, fmax, fmin, u, norm, iterations=12, tol=1e-12):
+    """Tangent-plane iteration u <- argmin_{u.v = 1} h(v) / |.|: h(u / |u|) never increases, and a
+    fixed point satisfies the sphere problem's optimality condition (a subgradient parallel to u)."""
+    args = (G[None], n[None], mu[None], fmax[None], fmin[None])
+    h = float(_support(*args, u[None], norm)[0])
+    for _ in range(iterations):
+        v = _tangent_step(G, n, tangents, mu, fmax, fmin, u, norm)
+        if v is None:
+            break
+        v = v / np.linalg.norm(v)
+        hv = float(_support(*args, v[None], norm)[0])
+        if not hv < h:
+            break
+        done = h - hv <= tol * max(abs(h), 1e-300)
+        u, h = v, hv
+        if done:
+            break
+    return h, u
+
+
+def exact_radius(grasp: Grasp, norm: str = "linf", space: str = "wrench") -> np.ndarray:
+    """(...) float: the largest r with the cross-polytope of radius r inside the exact GWS (SOCP)."""
+    require_choice(norm, "norm", NORMS)
+    G, n, mu, fmax, fmin = _contact_data(grasp, space)
+    frames = np.swapaxes(grasp.reshape(-1).frames, -1, -2)  # (B, m, d, d) rows: tangents..., normal
+    out = np.empty(G.shape[0])
+    for b in range(G.shape[0]):
+        out[b] = _socp_radius(G[b], n[b], frames[b, :, :-1, :], mu[b], fmax[b], fmin[b], norm)
+    return out.reshape(grasp.batch_shape)
+
+
+def evaluate_exact(
+    grasp: Grasp,
+    norm: str = "linf",
+    space: str = "wrench",
+    samples: int = 8000,
+    starts: int = 12,
+    rounds: int = 50,
+    polish: int = 2,
+    bound: str = "axes",
+    sides: int = 8,
+    seed: int = 0,
+    refine: bool = True,
+) -> Evaluation:
+    """Exact force closure and epsilon of true circular cones.
+
+    Parameters
+    ----------
+    grasp : Grasp, batch shape (...).
+    norm : ``"linf"`` (Minkowski sum, the paper's kind) or ``"l1"``.
+    space : ``"wrench"`` or ``"force"``.
+    samples, starts, rounds, seed : the direction search (see :func:`search_directions`).
+    refine, polish : polish the ``polish`` best starts of each force-closure grasp by the
+        tangent-plane iteration (each step an SOCP: the minimum of the convex h over the plane
+        u0.u = 1).
+    bound : ``"axes"`` (the SOCP's cross-polytope inradius r / sqrt(D), free) or ``"pyramid"``
+        (also the inscribed pyramid's qhull epsilon with ``sides`` edges; the larger is kept).
+
+    Returns
+    -------
+    Evaluation with ``force_closure`` (SOCP, r > 1e-6 x max force), ``quality`` = epsilon (the
+    search's value, an upper bound; clipped at 0 when not force closure), and extras ``epsilon``,
+    ``epsilon_lower`` (certified lower bound), ``gap`` (epsilon - epsilon_lower), ``radius`` (r),
+    ``direction`` (the minimising unit direction, (..., D)).
+    """
+    require_choice(norm, "norm", NORMS)
+    require_choice(space, "space", ("wrench", "force"))
+    require_choice(bound, "bound", BOUNDS)
+    sides = require_positive_int(sides, "sides", minimum=3)
+    radius = exact_radius(grasp, norm, space)
+    scale = np.max(grasp.max_force, axis=-1)
+    verdict = radius > FC_TOLERANCE * scale
+    values, directions = search_directions(grasp, norm, space, samples, starts, rounds, seed)
+    values, directions = values.reshape(-1, values.shape[-1]), directions.reshape((-1,) + directions.shape[-2:])
+    if refine:  # polish every start of the force-closure grasps (different starts, different basins)
+        G, n, mu, fmax, fmin = _contact_data(grasp, space)
+        tangents = np.swapaxes(grasp.reshape(-1).frames, -1, -2)[:, :, :-1, :]
+        order = np.argsort(values, axis=1)
+        for b in np.flatnonzero(verdict.reshape(-1)):
+            for k in order[b, :polish]:
+                values[b, k], directions[b, k] = _refine(G[b], n[b], tangents[b], mu[b], fmax[b], fmin[b],
+                                                         directions[b, k], norm)
+    best = np.argmin(values, axis=1)
+    epsilon = values[np.arange(len(best)), best].reshape(grasp.batch_shape)
+    direction = directions[np.arange(len(best)), best].reshape(grasp.batch_shape + directions.shape[-1:])
+    epsilon = np.where(verdict, epsilon, np.minimum(epsilon, 0.0))
+    D = direction.shape[-1]
+    # not force closure: with min_force 0 the origin lies in the GWS (all forces 0), so epsilon is 0
+    apex = np.all(grasp.min_force == 0.0, axis=-1)
+    lower = np.where(verdict, radius / np.sqrt(D), np.where(apex, 0.0, -np.inf))
+    if bound == "pyramid":
+        from .polyhedral import evaluate_polyhedral
+
+        pyramid = evaluate_polyhedral(grasp, sides=sides, norm=norm, space=space).quality
+        lower = np.maximum(lower, pyramid)
+    lower = np.minimum(lower, epsilon)
+    options = {"norm": norm, "space": space, "samples": samples, "starts": starts, "rounds": rounds,
+               "polish": polish, "bound": bound, "sides": sides, "seed": seed, "refine": bool(refine)}
+    extras = {"epsilon": epsilon, "epsilon_lower": lower, "gap": epsilon - lower, "radius": radius,
+              "direction": direction}
+    return Evaluation(np.asarray(verdict), np.asarray(epsilon), "exact", options, extras)
+
+
+__all__ = ["evaluate_exact", "exact_radius", "search_directions", "support_function"]

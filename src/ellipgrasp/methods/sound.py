@@ -1,0 +1,154 @@
+"""A sound (never optimistic) ellipsoidal test: inner approximations of the exact GWS.
+
+Claim: if ``evaluate_sound`` says force closure, the exact L-infinity GWS of the circular cones
+contains the origin in its interior; and its quality is at most the exact (signed) epsilon.
+
+Proof. (1) Each contact uses one ellipsoid E_i, the largest ellipsoid of revolution inside its
+truncated cone (``cones.inscribed_ellipsoid``: tangent to the plane f_n = max_force and to the
+cone's side, its normal extent capped so that f_n >= min_force), so ``G_i E_i`` lies in
+``G_i C_i`` and ``sum_i G_i E_i`` lies in the exact GWS ``W = sum_i G_i C_i``.
+(2) With ``G_i E_i = {c_i + x : x in M_i^(1/2) B}`` (M_i = G_i Q_i G_i^T, B the unit ball), two
+ellipsoids lie inside ``sum_i G_i E_i``:
+
+- *threshold 1*: ``{c + x : x^T (sum_i M_i)^-1 x <= 1}`` (the paper's Eq. 13 with level 1 instead
+  of m). Write ``x = (sum_i M_i) y`` with ``y^T (sum_i M_i) y <= 1`` and ``x_i = M_i y``: then
+  ``x_i^T M_i^+ x_i = y^T M_i y <= sum_j y^T M_j y <= 1``, so ``x_i`` lies in ``M_i^(1/2) B``.
+- *square-root sum*: ``{c + R y : |y| <= 1}`` with ``R = sum_i M_i^(1/2)``: ``R y = sum_i M_i^(1/2) y``
+  and each term lies in ``M_i^(1/2) B``.
+
+Both hold as well for scaled ellipsoids ``t_i E_i`` with ``0 < t_i <= 1`` (centre t_i c_i, shape
+t_i^2 M_i): the cone is convex and contains its apex, so ``t_i E_i`` lies in it too.
+(3) So their union U lies in W. If the origin is interior to U it is interior to W (force
+closure). The signed distance from the origin to the boundary (positive inside) can only grow from
+U to W: inside, a ball about the origin in U lies in W; outside, every point of U is a point of W,
+so W is at least as near. Hence quality = the larger signed distance of the two <= epsilon.
+
+(The GUIDE's inner family ``(sum_i beta_i M_i)^-1`` on the simplex is contained in threshold 1:
+the argument above needs only beta_i <= 1, and beta = 1 is the largest such choice.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import require_choice
+from ..cones import resolve_cone
+from ..evaluation import Evaluation
+from ..grasp import Grasp
+from ._roots import ellipsoid_distance
+from .ellipsoid import _eigen_terms, contact_terms
+
+INNER = ("both", "threshold", "sqrt")
+
+
+def _signed_distance(A_inv: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Signed distance from the origin to the boundary of {(w - c)^T A (w - c) <= 1}, (...) float."""
+    mu, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+    e = np.sum(lam * g * g, axis=-1)
+    inside = (e < 1.0) & ~flat
+    distance = ellipsoid_distance(lam, g, np.ones(e.shape))
+    off = np.sqrt(g_null2 + np.where(e > 1.0, distance, 0.0) ** 2)
+    signed = np.where(inside, distance, -distance)
+    return np.where(flat, -off, signed) + 0.0
+
+
+def _psd_sqrt(M: np.ndarray) -> np.ndarray:
+    """Symmetric square roots of (..., D, D) positive semi-definite matrices."""
+    w, V = np.linalg.eigh(M)
+    return (V * np.sqrt(np.maximum(w, 0.0))[..., None, :]) @ np.swapaxes(V, -1, -2)
+
+
+def _inner_ellipsoid(t, c_i, M_i, R_i, kind):
+    """Centre (B, D) and A^-1 (B, D, D) of the inner ellipsoid {(w - c)^T A (w - c) <= 1} for the
+    contact scalings t (B, m): threshold ``sum t_i^2 M_i``, sqrt ``(sum t_i R_i)^2``."""
+    c = np.einsum("bm,bmD->bD", t, c_i)
+    if kind == "threshold":
+        return c, np.einsum("bm,bmDE->bDE", t * t, M_i)
+    R = np.einsum("bm,bmDE->bDE", t, R_i)
+    return c, R @ R
+
+
+def _inner_value(t, c_i, M_i, R_i, kind):
+    """The inner test's value for scalings t (B, m): < 1 means the origin is interior (degree 0 in t).
+
+    threshold: c(t)^T (sum t_i^2 M_i)^-1 c(t); sqrt: |(sum t_i R_i)^-1 c(t)|^2, c(t) = sum t_i c_i.
+    """
+    c, S = _inner_ellipsoid(t, c_i, M_i, R_i, kind)
+    with np.errstate(all="ignore"):
+        try:
+            x = np.linalg.solve(S, c[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            x = (np.linalg.pinv(S) @ c[..., None])[..., 0]
+    value = np.einsum("bD,bD->b", c, x)
+    return np.where(np.isfinite(value), value, np.inf)
+
+
+def _best_scalings(c_i, M_i, R_i, kind, iterations):
+    """Per-contact scalings t in (0, 1] (max 1) that lower the inner test's value: coordinate-wise
+    multiplicative search (each contact's t tried x 2 and / 2, the step halved when neither helps).
+
+    Any t is sound (t E_i lies in the cone, which is star-shaped about its apex); the search only
+    decides how many force-closure grasps are recognised.
+    """
+    B, m = c_i.shape[:2]
+    t = np.ones((B, m))
+    value = _inner_value(t, c_i, M_i, R_i, kind)
+    factor = np.full(B, 2.0)
+    for _ in range(iterations):
+        improved = np.zeros(B, dtype=bool)
+        for i in range(m):
+            for f in (factor, 1.0 / factor):
+                trial = t.copy()
+                trial[:, i] *= f
+                trial /= trial.max(axis=1, keepdims=True)
+                v = _inner_value(trial, c_i, M_i, R_i, kind)
+                better = v < value
+                t = np.where(better[:, None], trial, t)
+                value = np.where(better, v, value)
+                improved |= better
+        factor = np.where(improved, factor, np.sqrt(factor))
+    return t
+
+
+def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "both", scaling_rounds: int = 8) -> Evaluation:
+    """Force closure and quality that are never optimistic against the exact circular cones.
+
+    Parameters
+    ----------
+    grasp : Grasp, batch shape (...).
+    space : ``"wrench"`` or ``"force"``.
+    inner : ``"both"`` (default: the union of the two inner ellipsoids), ``"threshold"`` or
+        ``"sqrt"`` (see the module docstring).
+    scaling_rounds : rounds of the search for per-contact scalings t_i in (0, 1] of the ellipsoids
+        (``t_i E_i`` still lies in the cone; 0: no scaling, t = 1).
+
+    Returns
+    -------
+    Evaluation with ``force_closure`` (a guarantee: the exact GWS holds the origin in its
+    interior) and ``quality`` (a lower bound of the exact L-infinity epsilon, wrench units), and
+    extras ``threshold_distance`` and ``sqrt_distance`` (the signed distance to each inner ellipsoid)
+    and ``threshold_scalings``, ``sqrt_scalings`` ((..., m), the t used).
+    """
+    require_choice(space, "space", ("wrench", "force"))
+    require_choice(inner, "inner", INNER)
+    flat = grasp.reshape(-1)
+    centers, shapes = contact_terms(flat, resolve_cone("single"), space)  # (B, m, 1, D), (B, m, 1, D, D)
+    c_i, M_i = centers[:, :, 0], shapes[:, :, 0]
+    R_i = _psd_sqrt(M_i)
+    batch = grasp.batch_shape
+    extras = {}
+    best = np.full(flat.size, -np.inf)
+    for kind in ("threshold", "sqrt"):
+        if inner not in ("both", kind):
+            continue
+        t = _best_scalings(c_i, M_i, R_i, kind, scaling_rounds) if scaling_rounds else np.ones(c_i.shape[:2])
+        d = _signed_distance(*_inner_ellipsoid(t, c_i, M_i, R_i, kind)[::-1])
+        extras[f"{kind}_distance"] = d.reshape(batch)
+        extras[f"{kind}_scalings"] = t.reshape(batch + t.shape[-1:])
+        best = np.maximum(best, d)
+    quality = best.reshape(batch)
+    options = {"space": space, "inner": inner, "scaling_rounds": scaling_rounds}
+    return Evaluation(np.asarray(quality > 0.0), np.asarray(quality), "sound", options, extras)
+
+
+__all__ = ["evaluate_sound"]

@@ -1,0 +1,79 @@
+"""Exact circular-cone references: support function, verdict and epsilon against independent bounds."""
+
+import numpy as np
+import pytest
+
+from ellipgrasp import Grasp, evaluate, polyhedral_force_closure
+from ellipgrasp.methods.exact import search_directions, support_function
+
+from conftest import random_grasps
+
+
+def test_support_function_closed_form():
+    # one contact at the reference point, normal +z: h(n) = max_force, h(t) = friction max_force,
+    # h(-n) = 0 (min_force 0); the torque rows see nothing at p = 0
+    g = Grasp(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), friction=0.4, max_force=3.0)
+    U = np.zeros((4, 6))
+    U[0, 2], U[1, 0], U[2, 2], U[3, 3] = 1.0, 1.0, -1.0, 1.0
+    assert support_function(g, U) == pytest.approx([3.0, 1.2, 0.0, 0.0])
+    # tilted direction u = (sin a, 0, cos a): sigma = cos a + mu sin a
+    a = 0.3
+    u = np.array([[np.sin(a), 0, np.cos(a), 0, 0, 0]])
+    assert support_function(g, u)[0] == pytest.approx(3.0 * (np.cos(a) + 0.4 * np.sin(a)))
+
+
+def test_epsilon_between_inscribed_and_circumscribed_pyramids():
+    g = random_grasps(14, 3, seed=7, friction=0.6)
+    ex = evaluate(g, "exact", bound="pyramid", sides=5)
+    inner = evaluate(g, "polyhedral", sides=5).quality
+    outer = evaluate(g, "polyhedral", sides=5, circumscribed=True).quality
+    fc = ex.force_closure
+    assert fc.sum() >= 3
+    assert np.all(inner[fc] <= ex.epsilon[fc] + 1e-9)
+    assert np.all(ex.epsilon[fc] <= outer[fc] + 1e-9)
+    assert np.all(ex.epsilon_lower <= ex.epsilon + 1e-12)
+    assert np.all(ex.epsilon_lower[fc] >= inner[fc] - 1e-12)  # the pyramid bound was used
+    assert np.all(ex.gap >= 0.0)
+
+
+def test_verdict_between_pyramid_lp_tests():
+    g = random_grasps(60, 4, seed=8)
+    ex = evaluate(g, "exact")
+    inner = polyhedral_force_closure(g, sides=8)  # the exact LP test of each pyramid model
+    outer = polyhedral_force_closure(g, sides=8, circumscribed=True)
+    assert np.all(ex.force_closure[inner])  # inscribed pyramid FC => cone FC
+    assert not np.any(ex.force_closure & ~outer)  # cone FC => circumscribed pyramid FC
+    assert 0 < ex.force_closure.sum() < g.size
+
+
+def test_epsilon_converged_and_direction_attains_it():
+    g = random_grasps(16, 4, seed=9)
+    ex = evaluate(g, "exact")
+    fc = np.flatnonzero(ex.force_closure)
+    assert fc.size >= 3
+    more = evaluate(g[fc], "exact", samples=80000, starts=120, rounds=500, polish=12, seed=3)
+    assert np.all(np.abs(more.epsilon - ex.epsilon[fc]) <= 1e-3 * ex.epsilon[fc])
+    h = support_function(g, ex.direction[:, None, :])[:, 0]
+    assert h[fc] == pytest.approx(ex.epsilon[fc], rel=1e-12)
+    # no sampled direction is lower than the reported minimum
+    values, _ = search_directions(g[fc], samples=20000, starts=1, rounds=0, seed=5)
+    assert np.all(values[:, 0] >= ex.epsilon[fc] - 1e-12)
+
+
+def test_two_contacts_never_force_closure_and_l1_below_linf():
+    g = Grasp(np.array([[1.0, 0, 0], [-1.0, 0, 0]]), np.array([[-1.0, 0, 0], [1.0, 0, 0]]), friction=0.5)
+    ex = evaluate(g, "exact")
+    assert not ex.force_closure and ex.quality == 0.0
+    h = random_grasps(20, 4, seed=10)
+    linf, l1 = evaluate(h, "exact"), evaluate(h, "exact", norm="l1")
+    assert np.array_equal(linf.force_closure, l1.force_closure)
+    both = linf.force_closure
+    assert np.all(l1.epsilon[both] <= linf.epsilon[both] + 1e-9)
+
+
+def test_bad_options_name_the_argument():
+    g = random_grasps(2, 3)
+    with pytest.raises(ValueError, match="norm"):
+        evaluate(g, "exact", norm="l2")
+    with pytest.raises(ValueError, match="samples"):
+        evaluate(g, "exact", samples=0)
