@@ -27,8 +27,9 @@ def test_quick_study_writes_report(tmp_path, capsys):
     out = tmp_path / "acc"
     assert main(["accuracy", "--quick", "--out", str(out), "--no-progress"]) == 0
     results = json.loads((out / "results.json").read_text())
-    assert {h["model"] for h in results["headline"]} == {"ellipsoid paper (2 ellipsoids)",
-                                                         "ellipsoid single (1 ellipsoid)", "sound (inner ellipsoids)"}
+    from ellipgrasp.accuracy import MODELS
+
+    assert [h["model"] for h in results["headline"]] == list(MODELS)
     sound = [r for r in results["rows"] if r["model"].startswith("sound")]
     assert all(r["false_positive_rate"] == 0.0 for r in sound)
     assert "Headline" in (out / "report.md").read_text()

@@ -7,7 +7,8 @@ from scipy.optimize import brentq, minimize
 
 from conftest import random_grasps, random_rotation
 from ellipgrasp import Grasp, ellipsoid_force_closure, evaluate, gws_ellipsoids
-from ellipgrasp.cones import inscribed_ellipsoid
+from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
+from ellipgrasp.methods.ellipsoid import contact_terms
 from ellipgrasp.paper import planar_study_grasp, switching_angle
 
 MU, F = 0.5, 5.0
@@ -266,3 +267,37 @@ def test_planar_wrench_space_runs_and_is_rotation_invariant():
     ev2 = evaluate(Grasp(p @ R.T, -p @ R.T, MU, F))
     assert ev.force_closure and float(ev2.quality) == pytest.approx(float(ev.quality), rel=1e-10)
     assert ev.combination_e.shape == (8,)
+
+
+def test_optimal_weights_decide_the_minkowski_sum_exactly():
+    # one ellipsoid per contact, so one combination; the sum of the contacts' wrench ellipsoids has
+    # support h(u) = u.c + sum_i |M_i^(1/2) u|, and the origin lies outside it iff some h(u) < 0
+    from ellipgrasp.methods.ellipsoid import optimal_weights
+
+    g = random_grasps(120, 4, seed=41, friction=0.7)
+    uniform = evaluate(g, cone="single", kernel="numpy")
+    optimal = evaluate(g, cone="single", weights="optimal")
+    centers, shapes = contact_terms(g, resolve_cone("single"))
+    c, M = centers[:, :, 0].sum(axis=1), shapes[:, :, 0]
+    _, phi, S = optimal_weights(M, c)
+    assert np.all(phi >= uniform.combination_e[:, 0] / 4 - 1e-9)  # the paper's weights are one candidate
+    assert optimal.combination_e[:, 0] == pytest.approx(4 * phi, rel=1e-6)
+    w, V = np.linalg.eigh(M)
+    R = (V * np.sqrt(np.maximum(w, 0.0))[..., None, :]) @ np.swapaxes(V, -1, -2)
+
+    def support(U):  # U (B, N, D) -> (B, N)
+        return np.einsum("bnD,bD->bn", U, c) + np.linalg.norm(np.einsum("bmDE,bnE->bnmD", R, U), axis=-1).sum(-1)
+
+    outside = phi > 1.0
+    assert 20 < outside.sum() < 100
+    # outside: the outer ellipsoid's separating direction u = -A c separates the sum too
+    u = -np.linalg.solve(S, c[..., None])[..., 0]
+    u /= np.linalg.norm(u, axis=-1, keepdims=True)
+    assert np.all(support(u[:, None, :])[outside, 0] < 0.0)
+    # inside: no sampled direction separates
+    rng = np.random.default_rng(2)
+    U = rng.normal(size=(1, 20000, 6))
+    U /= np.linalg.norm(U, axis=-1, keepdims=True)
+    assert np.all(support(np.broadcast_to(U, (120, 20000, 6))).min(axis=1)[~outside] >= 0.0)
+    # the paper's uniform weights are optimistic: inside by e < m on some grasps outside the sum
+    assert np.any((uniform.combination_e[:, 0] < 4) & outside)

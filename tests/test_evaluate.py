@@ -37,7 +37,7 @@ def test_method_options_lists_defaults():
 @pytest.mark.parametrize(
     "method, options, message",
     [
-        ("simplex", {}, r"method must be one of 'ellipsoid' \| 'polyhedral'; got 'simplex'"),
+        ("simplex", {}, r"method must be one of 'ellipsoid' \| 'polyhedral' \| 'exact' \| 'sound'; got 'simplex'"),
         ("ellipsoid", {"sides": 8}, r"option 'sides' is not an option of method 'ellipsoid'; expected one of: cone, space, confocal"),
         ("polyhedral", {"cone": "paper"}, r"option 'cone' is not an option of method 'polyhedral'"),
         ("ellipsoid", {"space": "torque"}, r"space must be one of 'wrench' \| 'force'; got 'torque'"),

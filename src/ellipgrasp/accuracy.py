@@ -27,6 +27,8 @@ from .tables import markdown_table
 MODELS = {
     "ellipsoid paper (2 ellipsoids)": ("ellipsoid", {"cone": "paper"}),
     "ellipsoid single (1 ellipsoid)": ("ellipsoid", {"cone": "single"}),
+    "ellipsoid paper, optimal weights": ("ellipsoid", {"cone": "paper", "weights": "optimal"}),
+    "ellipsoid single, optimal weights": ("ellipsoid", {"cone": "single", "weights": "optimal"}),
     "sound (inner ellipsoids)": ("sound", {}),
 }
 FULL = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8)}

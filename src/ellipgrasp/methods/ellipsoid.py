@@ -215,23 +215,77 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", k
 
 
 KERNELS = ("auto", "numba", "numpy")
+WEIGHTS = ("uniform", "optimal")
 
 
-def _reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confocal: str, combos: np.ndarray) -> dict:
-    """Per-combination e, d1, d2, distance (B, J) and flat (B, J) by eigen-decomposition (numpy)."""
+def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = 100, tol: float = 1e-10):
+    """Weights beta on the simplex that make the outer ellipsoid of a Minkowski sum tight at the origin.
+
+    For ellipsoids ``{c_i + x : x^T M_i^+ x <= 1}`` every ``{(w - c)^T (sum_i M_i / beta_i)^-1 (w - c)
+    <= 1}`` contains their sum, and ``phi = max_beta c^T (sum_i M_i / beta_i)^-1 c`` is at most 1
+    exactly when the origin lies in the sum (GUIDE 2b). The maximiser satisfies
+    ``beta_i ~ sqrt(x^T M_i x)``, ``x = (sum_i M_i / beta_i)^-1 c``: that fixed point is iterated
+    (damped by half) from the paper's beta_i = 1/m, keeping the largest phi seen.
+
+    Parameters
+    ----------
+    shapes : (..., m, D, D) per-contact shapes M_i; c : (..., D) the summed centre.
+
+    Returns
+    -------
+    beta : (..., m); phi : (...); inverse_shape : (..., D, D) = sum_i M_i / beta_i.
+    """
+    m = shapes.shape[-3]
+    beta = np.full(shapes.shape[:-2], 1.0 / m)
+    best_phi = np.full(shapes.shape[:-3], -np.inf)
+    best_beta = beta.copy()
+    for _ in range(iterations):
+        S = np.sum(shapes / beta[..., None, None], axis=-3)
+        try:
+            x = np.linalg.solve(S, c[..., None])[..., 0]
+        except np.linalg.LinAlgError:  # a flat combination somewhere in the batch
+            x = (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+        phi = np.einsum("...D,...D->...", c, x)
+        gain = phi - best_phi
+        better = gain > 0.0
+        best_beta = np.where(better[..., None], beta, best_beta)
+        best_phi = np.where(better, phi, best_phi)
+        if np.all(gain <= tol * np.abs(best_phi)):
+            break
+        size = np.sqrt(np.maximum(np.einsum("...D,...mDE,...E->...m", x, shapes, x), 0.0))
+        total = size.sum(axis=-1, keepdims=True)
+        target = np.where(total > 0.0, np.maximum(size, 1e-6 * total) / np.where(total > 0.0, total, 1.0), beta)
+        beta = 0.5 * (beta + target)  # damped: the plain fixed-point map can oscillate
+    return best_beta, best_phi, np.sum(shapes / best_beta[..., None, None], axis=-3)
+
+
+def _reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confocal: str, combos: np.ndarray,
+                      weights: str = "uniform") -> dict:
+    """Per-combination e, d1, d2, distance (B, J) and flat (B, J) by eigen-decomposition (numpy).
+
+    weights ``"optimal"``: each combination's ellipsoid is the optimal-weight outer ellipsoid of its
+    Minkowski sum (level 1, e = phi); ``"uniform"``: the paper's Eq. 13 (level m).
+    """
     m = flat_grasp.contact_count
     J = len(combos)
     B = flat_grasp.size
     centers, shapes = contact_terms(flat_grasp, cone, space)
     D = centers.shape[-1]
-    chunk = max(1, _CHUNK_ENTRIES // (J * D * D))
+    chunk = max(1, _CHUNK_ENTRIES // (J * D * D * (m if weights == "optimal" else 1)))
     keys = ("e", "d1", "d2", "distance", "flat", "margin")
     out = {key: np.empty((B, J), dtype=bool if key == "flat" else np.float64) for key in keys}
+    idx = np.arange(m)
     for start in range(0, B, chunk):
         part = slice(start, min(B, start + chunk))
         c, A_inv = _combine(centers[part], shapes[part], combos)
-        for key, value in zip(keys, _measures(A_inv, c, m, confocal)):
+        level = m
+        if weights == "optimal":
+            _, _, A_inv = optimal_weights(shapes[part][:, idx, combos], c)
+            level = 1.0
+        for key, value in zip(keys, _measures(A_inv, c, level, confocal)):
             out[key][part] = value
+        if weights == "optimal":
+            out["e"][part] *= m  # m phi: inside exactly when below m, as the paper's e
     return out
 
 
@@ -326,6 +380,7 @@ def evaluate_ellipsoid(
     confocal: str = "exact",
     early_rejection: bool = False,
     kernel: str = "auto",
+    weights: str = "uniform",
 ) -> Evaluation:
     """Judge grasps by the paper's ellipsoidal method.
 
@@ -345,6 +400,11 @@ def evaluate_ellipsoid(
     kernel : ``"auto"`` (default: compiled numba kernels where numba is installed and confocal is
         ``"exact"``), ``"numba"`` or ``"numpy"`` (the reference, by eigen-decomposition). Both give
         the same verdicts and values to rounding.
+    weights : ``"uniform"`` (default: the paper's Eq. 13, beta_i = 1/m, level m) or ``"optimal"``
+        (beyond the paper, GUIDE 2b: per combination the contact weights that maximise
+        ``c^T (sum_i M_i / beta_i)^-1 c``, so that its verdict is exactly whether the origin lies in
+        the Minkowski sum of that combination's ellipsoids; the measures are those of that
+        ellipsoid at level 1, ``combination_e`` = m phi; numpy only).
 
     Returns
     -------
@@ -356,12 +416,15 @@ def evaluate_ellipsoid(
     require_choice(space, "space", ("wrench", "force"))
     require_choice(confocal, "confocal", CONFOCAL_ROOTS)
     require_choice(kernel, "kernel", KERNELS)
+    require_choice(weights, "weights", WEIGHTS)
     cone = resolve_cone(cone)
-    use_numba = _use_numba(kernel, confocal)
+    if weights == "optimal" and kernel == "numba":
+        raise ValueError("kernel 'numba' computes the uniform weights only; use weights='uniform' or kernel='numpy'.")
+    use_numba = weights == "uniform" and _use_numba(kernel, confocal)
     early = bool(early_rejection)
     cone_option = cone.name if cone.name != "custom" else [list(t) for t in cone.ellipsoids]
     options = {"cone": cone_option, "space": space, "confocal": confocal, "early_rejection": early,
-               "kernel": "numba" if use_numba else "numpy"}
+               "kernel": "numba" if use_numba else "numpy", "weights": weights}
 
     m = grasp.contact_count
     combos = combinations(m, cone.count)
@@ -378,7 +441,7 @@ def evaluate_ellipsoid(
             for row, key in enumerate(_PER_ROWS):
                 extras["combination_" + key] = per_rows[row]
     else:
-        per = _reference_arrays(grasp.reshape(-1), cone, space, confocal, combos)
+        per = _reference_arrays(grasp.reshape(-1), cone, space, confocal, combos, weights)
         out = _summaries(per, m, early)
         force_closure, d_min = out["force_closure"].reshape(batch), out["d_min"].reshape(batch)
         extras = {key: out[key].reshape(batch) for key in ("d1", "d2", "d_min", "distance") if key in out}
