@@ -151,3 +151,34 @@ def test_planar_pyramid_is_two_edges():
     """A planar cone is exactly the two edges n +- mu t."""
     g = Grasp([[0.0, 0.0]], [[0.0, 1.0]], MU)
     np.testing.assert_allclose(pyramid_edges(g, 6)[0], [[-MU, 1.0], [MU, 1.0]])
+
+
+@pytest.mark.parametrize("name", ["single", "paper", "tight"])
+def test_common_set_lies_inside_the_truncated_cone(name):
+    # rejection-sample the box around the cone; every point inside all the model's ellipsoids must
+    # satisfy |f_t| <= mu f_n <= mu max_force
+    from ellipgrasp.cones import resolve_cone
+
+    mu, fmax = 0.6, 2.0
+    offset, tangential, normal = resolve_cone(name).parameters(np.array([mu]), np.array([fmax]), np.zeros(1))
+    rng = np.random.default_rng(4)
+    f = rng.uniform([-mu * fmax, -mu * fmax, -0.2], [mu * fmax, mu * fmax, 1.2 * fmax], size=(200000, 3))
+    ft2 = f[:, 0] ** 2 + f[:, 1] ** 2
+    inside_all = np.all(ft2[:, None] / tangential[0] ** 2 + (f[:, 2:3] - offset[0]) ** 2 / normal[0] ** 2 <= 1.0, axis=1)
+    assert inside_all.sum() > 1000
+    fin = f[inside_all]
+    assert np.all(np.sqrt(fin[:, 0] ** 2 + fin[:, 1] ** 2) <= mu * fin[:, 2] + 1e-9)
+    assert np.all(fin[:, 2] <= fmax + 1e-9)
+
+
+def test_model_fit_closed_forms():
+    from ellipgrasp.cones import model_fit
+
+    single = model_fit("single", 0.5)  # (4/3 pi a^2 c) / (pi mu^2 fmax^3 / 3) with a^2 = mu^2 / 2, c = 1/4
+    assert single["volume_share"] == pytest.approx(0.5, abs=1e-6)
+    assert single["lowest_force"] == pytest.approx(0.5, abs=1e-4)
+    paper = model_fit("paper", 0.5)
+    assert paper["lowest_force"] == pytest.approx(1 - 1 / np.sqrt(2), abs=1e-4)  # S1's bottom
+    tight = model_fit("tight", 0.5)
+    assert tight["volume_share"] > paper["volume_share"] > single["volume_share"]
+    assert tight["outside_share"] == 0.0 and paper["outside_share"] == 0.0

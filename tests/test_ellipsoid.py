@@ -301,3 +301,15 @@ def test_optimal_weights_decide_the_minkowski_sum_exactly():
     assert np.all(support(np.broadcast_to(U, (120, 20000, 6))).min(axis=1)[~outside] >= 0.0)
     # the paper's uniform weights are optimistic: inside by e < m on some grasps outside the sum
     assert np.any((uniform.combination_e[:, 0] < 4) & outside)
+
+
+def test_scaled_single_model_with_optimal_weights_gives_the_exact_verdict():
+    # the single ellipsoid touches the cone's side along a circle, so the cones it generates are the
+    # friction cones; with free per-contact scalings and exact Minkowski sums the verdict is the
+    # exact circular-cone verdict (up to the search for t)
+    g = random_grasps(40, 4, seed=51)
+    ev = evaluate(g, cone="single", weights="optimal", scaling=True)
+    exact = evaluate(g, "exact")
+    assert np.mean(ev.force_closure == exact.force_closure) >= 0.95
+    assert not np.any(ev.force_closure & ~exact.force_closure)
+    assert np.all((ev.scalings > 0.0) & (ev.scalings <= 1.0)) and np.allclose(ev.scalings.max(axis=-1), 1.0)

@@ -42,3 +42,15 @@ def test_inner_ellipsoids_lie_inside_the_exact_gws():
         # support of the ellipsoid c + A_inv^(1/2) B: u.c + sqrt(u^T A_inv u) <= h(u)
         inner = np.einsum("nD,bD->bn", U, c) + np.sqrt(np.einsum("nD,bDE,nE->bn", U, A_inv, U))
         assert np.all(inner <= h + 1e-9)
+
+
+def test_certified_ball_lies_inside_the_exact_gws():
+    g = random_grasps(40, 4, seed=31, friction=0.8)
+    ev = evaluate(g, "sound", inner="certificate")
+    ok = ev.certificate_radius > 0.0
+    assert ok.sum() >= 5
+    rng = np.random.default_rng(1)
+    U = rng.normal(size=(20000, 6))
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    h = support_function(g[np.flatnonzero(ok)], U)  # the ball of radius r lies inside iff h(u) >= r
+    assert np.all(h.min(axis=1) >= ev.certificate_radius[ok] - 1e-12)

@@ -19,6 +19,7 @@ import numpy as np
 import trimesh
 from scipy import stats
 
+from .cones import model_fit
 from .evaluate import evaluate
 from .mesh import MeshObject, bunny_object, facet_grasps, mesh_object
 from .tables import markdown_table
@@ -27,8 +28,11 @@ from .tables import markdown_table
 MODELS = {
     "ellipsoid paper (2 ellipsoids)": ("ellipsoid", {"cone": "paper"}),
     "ellipsoid single (1 ellipsoid)": ("ellipsoid", {"cone": "single"}),
+    "ellipsoid tight (2 ellipsoids)": ("ellipsoid", {"cone": "tight"}),
     "ellipsoid paper, optimal weights": ("ellipsoid", {"cone": "paper", "weights": "optimal"}),
     "ellipsoid single, optimal weights": ("ellipsoid", {"cone": "single", "weights": "optimal"}),
+    "ellipsoid single, optimal weights, scaled": ("ellipsoid", {"cone": "single", "weights": "optimal",
+                                                                "scaling": True}),
     "sound (inner ellipsoids)": ("sound", {}),
 }
 FULL = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8)}
@@ -93,7 +97,8 @@ def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True
                                                              exact.force_closure)):
                         store.append(np.asarray(value))
     figures = _figures(out, scatter)
-    results = {"settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
+    fits = {name: model_fit(name, 0.5) for name in ("single", "paper", "tight")}
+    results = {"model_fit": fits, "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
                "rows": rows, "headline": headline(rows), "elapsed_s": time.perf_counter() - start,
                "figures": figures}
     with open(os.path.join(out, "results.json"), "w") as handle:
@@ -154,6 +159,15 @@ def _markdown(results: dict, quick: bool) -> str:
                                         _fmt(h["false_positive_rate"], True), _fmt(h["false_negative_rate"], True),
                                         _fmt(h["pearson"]), _fmt(h["spearman"]), f"{1e6 * h['seconds_per_grasp']:.0f} us"]
                                        for h in results["headline"]]))
+    lines += ["", "## Cone models: fit to the truncated cone (friction 0.5) and cost", "",
+              "Volume of the common set inside the cone over the cone's; the largest distance from the cone's "
+              "section (side and top) to the common set's, over max force; the smallest normal force in the set; "
+              "the k^m combinations each grasp needs.", ""]
+    head = ["model", "ellipsoids k", "volume share", "outside share", "largest gap", "lowest f_n", "3 / 4 / 5 contacts"]
+    lines.append(markdown_table(head, [[name, f["ellipsoids"], _fmt(f["volume_share"], True), _fmt(f["outside_share"], True),
+                                        _fmt(f["largest_gap"]), _fmt(f["lowest_force"]),
+                                        " / ".join(str(f["ellipsoids"] ** m) for m in (3, 4, 5))]
+                                       for name, f in results["model_fit"].items()]))
     lines += ["", "## Every configuration", ""]
     head = ["object", "contacts", "friction", "model", "exact FC", "agreement", "FP", "FN", "Pearson", "Spearman",
             "time / grasp", "exact time / grasp"]

@@ -17,7 +17,15 @@ import numpy as np
 
 from .grasp import Grasp
 
-CONE_NAMES = ("paper", "single")
+CONE_NAMES = ("paper", "single", "tight")
+
+#: The ``"tight"`` model in units (max_force, friction x max_force, max_force): a side ellipsoid
+#: tangent to the cone along a circle (a^2 = mu^2 (o^2 - c^2)), reaching down to f_n = 0.377, and a
+#: flat ellipsoid whose top is the plane f_n = max_force. The parameters maximise the common set's
+#: volume (share 0.766 of the truncated cone, against 0.50 single and 0.61 paper at friction 1)
+#: under the size bounds c <= max_force, a <= 1.5 friction max_force (larger ellipsoids make the
+#: Minkowski sums of the method loose); derived with scipy's Nelder-Mead on the radius profile.
+TIGHT_TRIPLES = ((1.3768, 0.9463, 1.0), (0.6984, 1.5, 0.3016))
 
 
 @dataclass(frozen=True)
@@ -26,7 +34,8 @@ class EllipsoidCone:
 
     Parameters
     ----------
-    name : ``"paper"`` (Eqs. 15-16, two ellipsoids), ``"single"`` (Eq. 4, one ellipsoid), or
+    name : ``"paper"`` (Eqs. 15-16, two ellipsoids), ``"single"`` (Eq. 4, one ellipsoid),
+        ``"tight"`` (two ellipsoids fitted to the cone's volume, :data:`TIGHT_TRIPLES`), or
         ``"custom"`` (the fixed ``ellipsoids`` below, the same for every contact).
     ellipsoids : tuple of (offset, tangential, normal) triples in force units, for ``"custom"``.
     """
@@ -51,7 +60,7 @@ class EllipsoidCone:
     @property
     def count(self) -> int:
         """k, the number of ellipsoids per contact."""
-        return {"paper": 2, "single": 1}.get(self.name, len(self.ellipsoids))
+        return {"paper": 2, "single": 1, "tight": len(TIGHT_TRIPLES)}.get(self.name, len(self.ellipsoids))
 
     def parameters(self, friction: np.ndarray, max_force: np.ndarray, min_force: np.ndarray, dim: int = 3):
         """Offsets and semi-axes of every contact's ellipsoids.
@@ -75,6 +84,14 @@ class EllipsoidCone:
         elif self.name == "single":
             offset, tangential, normal = inscribed_ellipsoid(mu, fmax, fmin, dim)
             offset, tangential, normal = offset[..., None], tangential[..., None], normal[..., None]
+        elif self.name == "tight":
+            bottom = TIGHT_TRIPLES[0][0] - TIGHT_TRIPLES[0][2]
+            if np.any(fmin > bottom * fmax):
+                raise ValueError(f"cone 'tight' needs min_force <= {bottom:.3f} x max_force; use cone='single'.")
+            T = np.asarray(TIGHT_TRIPLES)
+            offset = fmax[..., None] * T[:, 0]
+            tangential = (mu * fmax)[..., None] * T[:, 1]
+            normal = fmax[..., None] * T[:, 2]
         else:
             triples = np.asarray(self.ellipsoids, dtype=np.float64)
             shape = mu.shape + (len(triples),)
@@ -120,6 +137,48 @@ def resolve_cone(cone: Any) -> EllipsoidCone:
             raise ValueError("cone must be a list of (offset, tangential, normal) triples of numbers.") from None
         return EllipsoidCone("custom", triples)
     raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {type(cone).__name__}.")
+
+
+def model_fit(cone: Any, friction: float = 0.5, max_force: float = 1.0, samples: int = 20001) -> dict:
+    """How closely a cone model's common set fills the truncated cone (min_force 0).
+
+    Every ellipsoid is one of revolution about the normal, so the common set's section at normal
+    force h is a disc of radius ``min_k a_k sqrt(1 - ((h - o_k) / c_k)^2)``; integrated over h in
+    [0, max_force] against the cone's ``friction h``.
+
+    Returns
+    -------
+    dict: ``volume_share`` (common set inside the cone / cone), ``outside_share`` (common set outside
+    the cone / cone; 0 for a model inside it), ``largest_gap`` (largest distance from a point of the
+    cone's section outline, side and top, to the common set's section, / max_force),
+    ``lowest_force`` (smallest normal force in the set / max_force).
+    """
+    cone = resolve_cone(cone)
+    mu = np.array([float(friction)])
+    offset, tangential, normal = cone.parameters(mu, np.array([float(max_force)]), np.zeros(1))
+    h = np.linspace(0.0, max_force, samples)
+    z = 1.0 - ((h[:, None] - offset[0]) / normal[0]) ** 2
+    radius = np.where(z >= 0.0, tangential[0] * np.sqrt(np.maximum(z, 0.0)), -np.inf).min(axis=1)
+    present = radius >= 0.0
+    radius = np.maximum(radius, 0.0)
+    side = mu[0] * h
+    area_in = np.minimum(radius, side) ** 2
+    area_out = np.maximum(radius ** 2 - side ** 2, 0.0)
+    cone_volume = np.trapezoid(side ** 2, h)
+    # largest gap: the farthest point of the cone's section (side, top) from the common set's section
+    step = max(1, samples // 400)
+    profile = np.stack([h[present][::step], radius[present][::step]], axis=1)
+    edge = np.linspace(0.0, 1.0, 401)[:, None]
+    outline = np.concatenate([edge * [max_force, mu[0] * max_force], [max_force, 0.0] + edge * [0.0, mu[0] * max_force]])
+    inside = outline[:, 1] <= np.interp(outline[:, 0], h, np.where(present, radius, -1.0)) + 1e-12
+    gaps = np.min(np.linalg.norm(outline[:, None, :] - profile[None], axis=-1), axis=1)
+    return {
+        "ellipsoids": cone.count,
+        "volume_share": float(np.trapezoid(area_in, h) / cone_volume),
+        "outside_share": float(np.trapezoid(area_out, h) / cone_volume),
+        "largest_gap": float(np.max(np.where(inside, 0.0, gaps)) / max_force) if present.any() else 1.0,
+        "lowest_force": float(h[np.argmax(present)] / max_force) if present.any() else None,
+    }
 
 
 def contact_ellipsoids(grasp: Grasp, cone: EllipsoidCone):

@@ -25,6 +25,7 @@ from ..evaluation import Evaluation
 from ..grasp import Grasp
 from ..wrench import grasp_maps
 from ._roots import confocal_gap, ellipsoid_distance
+from ._scaling import search_scalings
 
 CONFOCAL_ROOTS = ("exact", "paper")
 #: A combination whose smallest eigenvalue of A^-1 is below this share of the largest is flat.
@@ -259,6 +260,38 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = 100, to
     return best_beta, best_phi, np.sum(shapes / best_beta[..., None, None], axis=-3)
 
 
+def best_scalings(grasp: Grasp, cone, space: str = "wrench", weights: str = "uniform", rounds: int = 8) -> np.ndarray:
+    """Per-contact scalings t in (0, 1] of the cone model that bring the origin deepest inside.
+
+    The objective is the worst combination's ``e_j / m`` (uniform weights) or ``phi_j`` (optimal
+    weights) with contact i's ellipsoids scaled by t_i (centre t_i c, shape t_i^2 M); the origin is
+    inside every combination where it is below 1. Returns (..., m).
+    """
+    cone = resolve_cone(cone)
+    flat = grasp.reshape(-1)
+    m = flat.contact_count
+    combos = combinations(m, cone.count)
+    centers, shapes = contact_terms(flat, cone, space)
+    idx = np.arange(m)
+    C, M = centers[:, idx, combos], shapes[:, idx, combos]  # (B, J, m, D), (B, J, m, D, D)
+
+    def objective(t):
+        c = np.einsum("bm,bjmD->bjD", t, C)
+        Mt = M * (t * t)[:, None, :, None, None]
+        if weights == "optimal":
+            return optimal_weights(Mt, c, iterations=40)[1].max(axis=1)
+        S = Mt.sum(axis=2)
+        try:
+            x = np.linalg.solve(S, c[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            x = (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+        return (np.einsum("bjD,bjD->bj", c, x) / m).max(axis=1)
+
+    lowest = np.where(flat.max_force > 0.0, flat.min_force / flat.max_force, 1.0)
+    t = search_scalings(objective, flat.size, m, rounds, lowest)
+    return t.reshape(grasp.batch_shape + (m,))
+
+
 def _reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confocal: str, combos: np.ndarray,
                       weights: str = "uniform") -> dict:
     """Per-combination e, d1, d2, distance (B, J) and flat (B, J) by eigen-decomposition (numpy).
@@ -325,12 +358,14 @@ def _flat_arrays(grasp: Grasp) -> tuple:
 
 def _kernel_inputs(grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
     """Spatial wrench space: the kernel builds the terms itself; otherwise they are passed in."""
-    if space == "wrench" and grasp.dim == 3:
+    if space == "wrench" and grasp.dim == 3 and cone.name in _KERNEL_MODELS:
         return {"arrays": _flat_arrays(grasp), "cone": cone}
     centers, shapes = contact_terms(grasp.reshape(-1), cone, space)
     return {"centers": np.ascontiguousarray(centers), "shapes": np.ascontiguousarray(shapes)}
 
 
+#: Cone models the spatial kernel builds itself (others pass their terms in).
+_KERNEL_MODELS = ("paper", "single", "custom")
 #: Rows of the compiled kernel's FULL result and per-combination result.
 _FULL_ROWS = ("force_closure", "d_min", "d1", "d2", "distance")
 _PER_ROWS = ("e", "d1", "d2", "distance")
@@ -381,6 +416,7 @@ def evaluate_ellipsoid(
     early_rejection: bool = False,
     kernel: str = "auto",
     weights: str = "uniform",
+    scaling: bool = False,
 ) -> Evaluation:
     """Judge grasps by the paper's ellipsoidal method.
 
@@ -405,6 +441,11 @@ def evaluate_ellipsoid(
         ``c^T (sum_i M_i / beta_i)^-1 c``, so that its verdict is exactly whether the origin lies in
         the Minkowski sum of that combination's ellipsoids; the measures are those of that
         ellipsoid at level 1, ``combination_e`` = m phi; numpy only).
+    scaling : beyond the paper: first search per-contact scalings t_i in (0, 1] of the cone model
+        (:func:`best_scalings`; the model of contact i then uses max force t_i max_force_i, still
+        inside its cone) that bring the origin deepest inside, then evaluate the scaled model; the
+        extra ``scalings`` (..., m) holds t. The paper's fixed-size ellipsoids need the contacts'
+        ellipsoid centres to balance; the cones themselves are scale-free.
 
     Returns
     -------
@@ -426,6 +467,12 @@ def evaluate_ellipsoid(
     options = {"cone": cone_option, "space": space, "confocal": confocal, "early_rejection": early,
                "kernel": "numba" if use_numba else "numpy", "weights": weights}
 
+    options["scaling"] = bool(scaling)
+    scalings = None
+    if scaling:
+        scalings = best_scalings(grasp, cone, space, weights)
+        grasp = grasp._map(lambda a, tail: a)  # a copy of the arrays' views, then the scaled force bound
+        object.__setattr__(grasp, "max_force", np.ascontiguousarray(grasp.max_force * scalings))
     m = grasp.contact_count
     combos = combinations(m, cone.count)
     J = len(combos)
@@ -449,4 +496,6 @@ def evaluate_ellipsoid(
             for key in _PER_ROWS:
                 extras[f"combination_{key}"] = per[key].reshape(batch + (J,))
     extras["combinations"] = combos
+    if scalings is not None:
+        extras["scalings"] = scalings
     return Evaluation(force_closure, d_min, "ellipsoid", options, extras)

@@ -36,9 +36,10 @@ from ..cones import resolve_cone
 from ..evaluation import Evaluation
 from ..grasp import Grasp
 from ._roots import ellipsoid_distance
-from .ellipsoid import _eigen_terms, contact_terms
+from ._scaling import search_scalings
+from .ellipsoid import _eigen_terms, contact_terms, optimal_weights
 
-INNER = ("both", "threshold", "sqrt")
+INNER = ("all", "threshold", "sqrt", "certificate")
 
 
 def _signed_distance(A_inv: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -83,42 +84,40 @@ def _inner_value(t, c_i, M_i, R_i, kind):
     return np.where(np.isfinite(value), value, np.inf)
 
 
-def _best_scalings(c_i, M_i, R_i, kind, iterations):
-    """Per-contact scalings t in (0, 1] (max 1) that lower the inner test's value: coordinate-wise
-    multiplicative search (each contact's t tried x 2 and / 2, the step halved when neither helps).
+def _certificate(t, c_i, M_i, R_i):
+    """Certified inscribed radius of the origin in sum_i t_i E_i (<= 0 where not certified).
 
-    Any t is sound (t E_i lies in the cone, which is star-shaped about its apex); the search only
-    decides how many force-closure grasps are recognised.
+    With beta from :func:`optimal_weights` and x = (sum_i M_i / beta_i)^-1 c, the points
+    ``x_i = -(M_i / beta_i) x`` sum to -c, and ``x_i^T M_i^+ x_i = x^T M_i x / beta_i^2``: so
+    ``-c`` lies in ``rho K``, ``K = sum_i E(M_i)``, with ``rho = max_i sqrt(x^T M_i x) / beta_i``.
+    For rho < 1, convexity gives ``c + K`` (the scaled sum) ``>= (1 - rho) K``, and K contains the
+    ball of radius ``r = max(sqrt(min eig sum_i M_i), min singular value of sum_i R_i)`` (the two
+    inner ellipsoids): the radius ``(1 - rho) r - |residual|`` is certified.
     """
-    B, m = c_i.shape[:2]
-    t = np.ones((B, m))
-    value = _inner_value(t, c_i, M_i, R_i, kind)
-    factor = np.full(B, 2.0)
-    for _ in range(iterations):
-        improved = np.zeros(B, dtype=bool)
-        for i in range(m):
-            for f in (factor, 1.0 / factor):
-                trial = t.copy()
-                trial[:, i] *= f
-                trial /= trial.max(axis=1, keepdims=True)
-                v = _inner_value(trial, c_i, M_i, R_i, kind)
-                better = v < value
-                t = np.where(better[:, None], trial, t)
-                value = np.where(better, v, value)
-                improved |= better
-        factor = np.where(improved, factor, np.sqrt(factor))
-    return t
+    c = np.einsum("bm,bmD->bD", t, c_i)
+    M = M_i * (t * t)[:, :, None, None]
+    beta, _, S = optimal_weights(M, c)
+    try:
+        x = np.linalg.solve(S, c[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        x = (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+    residual = np.linalg.norm(np.einsum("bDE,bE->bD", S, x) - c, axis=-1)
+    rho = (np.sqrt(np.maximum(np.einsum("bD,bmDE,bE->bm", x, M, x), 0.0)) / beta).max(axis=-1)
+    ball = np.sqrt(np.maximum(np.linalg.eigvalsh(M.sum(axis=1))[..., 0], 0.0))
+    ball = np.maximum(ball, np.linalg.svd(np.einsum("bm,bmDE->bDE", t, R_i), compute_uv=False)[..., -1])
+    return np.where(np.isfinite(rho) & (rho < 1.0), (1.0 - rho) * ball - residual, -np.inf)
 
 
-def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "both", scaling_rounds: int = 8) -> Evaluation:
+def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scaling_rounds: int = 8) -> Evaluation:
     """Force closure and quality that are never optimistic against the exact circular cones.
 
     Parameters
     ----------
     grasp : Grasp, batch shape (...).
     space : ``"wrench"`` or ``"force"``.
-    inner : ``"both"`` (default: the union of the two inner ellipsoids), ``"threshold"`` or
-        ``"sqrt"`` (see the module docstring).
+    inner : ``"all"`` (default: the best of the three), ``"threshold"``, ``"sqrt"`` (the two inner
+        ellipsoids, module docstring) or ``"certificate"`` (an explicit decomposition of the origin
+        into points of the scaled contacts' ellipsoids, :func:`_certificate`).
     scaling_rounds : rounds of the search for per-contact scalings t_i in (0, 1] of the ellipsoids
         (``t_i E_i`` still lies in the cone; 0: no scaling, t = 1).
 
@@ -127,7 +126,8 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "both", sca
     Evaluation with ``force_closure`` (a guarantee: the exact GWS holds the origin in its
     interior) and ``quality`` (a lower bound of the exact L-infinity epsilon, wrench units), and
     extras ``threshold_distance`` and ``sqrt_distance`` (the signed distance to each inner ellipsoid)
-    and ``threshold_scalings``, ``sqrt_scalings`` ((..., m), the t used).
+    and ``threshold_scalings``, ``sqrt_scalings`` ((..., m), the t used), ``certificate_radius`` and
+    ``certificate_scalings``.
     """
     require_choice(space, "space", ("wrench", "force"))
     require_choice(inner, "inner", INNER)
@@ -139,12 +139,22 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "both", sca
     extras = {}
     best = np.full(flat.size, -np.inf)
     for kind in ("threshold", "sqrt"):
-        if inner not in ("both", kind):
+        if inner not in ("all", kind):
             continue
-        t = _best_scalings(c_i, M_i, R_i, kind, scaling_rounds) if scaling_rounds else np.ones(c_i.shape[:2])
+        t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), *c_i.shape[:2], scaling_rounds)
+             if scaling_rounds else np.ones(c_i.shape[:2]))
         d = _signed_distance(*_inner_ellipsoid(t, c_i, M_i, R_i, kind)[::-1])
         extras[f"{kind}_distance"] = d.reshape(batch)
         extras[f"{kind}_scalings"] = t.reshape(batch + t.shape[-1:])
+        best = np.maximum(best, d)
+    if inner in ("all", "certificate"):
+        B, m = c_i.shape[:2]
+        phi = lambda t: optimal_weights(M_i * (t * t)[:, :, None, None], np.einsum("bm,bmD->bD", t, c_i),  # noqa: E731
+                                        iterations=30)[1]
+        t = search_scalings(phi, B, m, scaling_rounds) if scaling_rounds else np.ones((B, m))
+        d = _certificate(t, c_i, M_i, R_i)
+        extras["certificate_radius"] = d.reshape(batch)
+        extras["certificate_scalings"] = t.reshape(batch + (m,))
         best = np.maximum(best, d)
     quality = best.reshape(batch)
     options = {"space": space, "inner": inner, "scaling_rounds": scaling_rounds}
