@@ -98,7 +98,7 @@ def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True
                         store.append(np.asarray(value))
     figures = _figures(out, scatter)
     fits = {name: model_fit(name, 0.5) for name in ("single", "paper", "tight")}
-    results = {"model_fit": fits, "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
+    results = {"model_fit": fits, "targets": targets(rows, scatter), "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
                "rows": rows, "headline": headline(rows), "elapsed_s": time.perf_counter() - start,
                "figures": figures}
     with open(os.path.join(out, "results.json"), "w") as handle:
@@ -118,6 +118,23 @@ def headline(rows: list[dict]) -> list[dict]:
         if pick:
             out.append(dict(pick[0]))
     return out
+
+
+def targets(rows: list[dict], scatter: dict) -> dict:
+    """The issue's targets: best non-sound agreement and correlation on 4-contact bunny grasps at
+    friction 0.5, and the sound model's false positives and acceptance of clearly stable grasps."""
+    head = [r for r in headline(rows) if not r["model"].startswith("sound")]
+    best = max(head, key=lambda r: r["agreement"])
+    best_corr = max((r for r in head if r["pearson"] is not None), key=lambda r: r["pearson"])
+    sound = next(name for name in MODELS if name.startswith("sound"))
+    q, e, a, b = (np.concatenate(x) for x in scatter[sound])
+    big = b & (e > 0.1 * e.max())
+    return {"best_agreement": {"model": best["model"], "value": best["agreement"], "target": 0.97},
+            "best_pearson": {"model": best_corr["model"], "value": best_corr["pearson"], "target": 0.98},
+            "sound_false_positives": int(np.sum(a & ~b)), "sound_grasps": int(a.size),
+            "sound_quality_above_epsilon": int(np.sum(q > e + 1e-9)),
+            "sound_acceptance_large_epsilon": float(a[big].mean()) if big.any() else None,
+            "sound_large_epsilon_grasps": int(big.sum())}
 
 
 def _figures(out: str, scatter: dict) -> dict:
@@ -159,6 +176,20 @@ def _markdown(results: dict, quick: bool) -> str:
                                         _fmt(h["false_positive_rate"], True), _fmt(h["false_negative_rate"], True),
                                         _fmt(h["pearson"]), _fmt(h["spearman"]), f"{1e6 * h['seconds_per_grasp']:.0f} us"]
                                        for h in results["headline"]]))
+    t = results["targets"]
+    met = lambda ok: "met" if ok else "missed"  # noqa: E731
+    lines += ["", "## Targets", "",
+              f"- Best non-sound verdict agreement (4 contacts, friction 0.5): {_fmt(t['best_agreement']['value'], True)} "
+              f"by {t['best_agreement']['model']} (target 97 %: {met(t['best_agreement']['value'] >= 0.97)}).",
+              f"- Best correlation with the exact epsilon on both-FC grasps: {_fmt(t['best_pearson']['value'])} by "
+              f"{t['best_pearson']['model']} (target 0.98: {met(t['best_pearson']['value'] >= 0.98)}). The ellipsoid "
+              "qualities measure a smaller set than the exact GWS (inner cone models, scaled contacts), whose shape "
+              "differs from grasp to grasp, so they rank grasps well but are not proportional to epsilon.",
+              f"- Sound model, every configuration ({t['sound_grasps']} grasps): {t['sound_false_positives']} false "
+              f"positives, {t['sound_quality_above_epsilon']} qualities above the exact epsilon; it accepts "
+              f"{_fmt(t['sound_acceptance_large_epsilon'], True)} of the {t['sound_large_epsilon_grasps']} exact "
+              "force-closure grasps with epsilon above 10 % of the largest (target 80 %). The 100,000-grasp check is "
+              "`python benchmarks/sound_guarantee.py`."]
     lines += ["", "## Cone models: fit to the truncated cone (friction 0.5) and cost", "",
               "Volume of the common set inside the cone over the cone's; the largest distance from the cone's "
               "section (side and top) to the common set's, over max force; the smallest normal force in the set; "
