@@ -654,10 +654,18 @@ PARALLEL_FROM = 512
 
 
 MODELS = {"paper": 0, "single": 1, "custom": 2}
-#: Unused arguments (the kernels never write them).
-_PLACEHOLDERS = (np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1, 1, 1)))
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+#: Unused arguments (the kernels never write them). Every read-only input is passed read-only (the
+#: grasp's arrays are), so that numba compiles one signature for every path instead of one per mix.
+_PLACEHOLDERS = tuple(_readonly(np.zeros((1,) * n)) for n in (2, 3, 4, 5))
 _NO_PER = np.zeros((4, 1, 1))
-_NO_TRIPLES = np.zeros((1, 3))
+_NO_TRIPLES = _readonly(np.zeros((1, 3)))
 
 
 def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None):
@@ -681,12 +689,14 @@ def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None):
     per = np.empty((4, B, J)) if mode == FULL else _NO_PER
     d2, d3, d4, d5 = _PLACEHOLDERS
     if spatial:
-        triples = np.asarray(cone.ellipsoids, dtype=np.float64).reshape(-1, 3) if cone.name == "custom" else _NO_TRIPLES
+        triples = (_readonly(np.array(cone.ellipsoids, dtype=np.float64).reshape(-1, 3)) if cone.name == "custom"
+                   else _NO_TRIPLES)
         points, normals, center, torque_scale, friction, max_force, min_force = arrays
         args = (True, points, normals, center, torque_scale, MODELS[cone.name], triples, friction, max_force,
                 min_force, cone.count, d4, d5)
     else:
-        args = (False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, centers.shape[2], centers, shapes)
+        args = (False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, centers.shape[2],
+                _readonly(np.ascontiguousarray(centers)), _readonly(np.ascontiguousarray(shapes)))
     args = args + (combos, float(m), mode, res, per)
     if B >= PARALLEL_FROM:
         flagged = _parallel(min(B // 64, 256), *args)
