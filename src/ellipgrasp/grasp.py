@@ -186,7 +186,7 @@ class Grasp:
             ("center", ref),
             ("tangents", t1),
         ):
-            array = np.array(value, dtype=np.float64)  # own, contiguous copy
+            array = np.array(value, dtype=np.float64, order="C")  # own, C-contiguous copy
             array.setflags(write=False)
             object.__setattr__(self, name, array)
 

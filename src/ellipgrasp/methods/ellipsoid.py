@@ -352,7 +352,11 @@ def _flat_arrays(grasp: Grasp) -> tuple:
     views = []
     for name in _FLAT_NAMES:
         value = getattr(grasp, name)
-        views.append(value.reshape((-1,) + value.shape[lead:]))
+        value = value.reshape((-1,) + value.shape[lead:])
+        if not value.flags.c_contiguous:  # one layout, one compiled kernel signature
+            value = np.ascontiguousarray(value)
+            value.setflags(write=False)
+        views.append(value)
     return tuple(views)
 
 
@@ -472,7 +476,9 @@ def evaluate_ellipsoid(
     if scaling:
         scalings = best_scalings(grasp, cone, space, weights)
         grasp = grasp._map(lambda a, tail: a)  # a copy of the arrays' views, then the scaled force bound
-        object.__setattr__(grasp, "max_force", np.ascontiguousarray(grasp.max_force * scalings))
+        scaled = np.ascontiguousarray(grasp.max_force * scalings)
+        scaled.setflags(write=False)  # read-only like every Grasp array
+        object.__setattr__(grasp, "max_force", scaled)
     m = grasp.contact_count
     combos = combinations(m, cone.count)
     J = len(combos)
