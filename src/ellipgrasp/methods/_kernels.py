@@ -1,20 +1,19 @@
 """Compiled (numba) kernels of the ellipsoid method: one pass per grasp, no eigen-decomposition.
 
-Every GWS ellipsoid is handled through Cholesky factors of ``S = A_j^-1``:
+- The verdict (and the summary mode's e, d1 and pruning bound) uses a Cholesky factor of
+  ``S = A_j^-1``: ``e = c^T A c = |L^-1 c|^2``, ``e < m`` with early rejection at the first failure;
+  d1 along ``h = A c`` (Eq. 25): ``b = |h|``, ``a = |L^-1 h|^2 / |h|^2`` (Eq. 27).
+- The roots work on S's Householder tridiagonal form T = Q^T S Q (every measure is invariant under
+  Q), where a shifted factorisation costs O(D):
+  d2's confocal root s of ``c^T (S - s I)^-1 c = m`` (Eq. 30) by a one-pole model fitted to f, f'
+  and f'' (third order), bracketed by the sign of f - m and by failed factorisations; the exact
+  distance's t with ``z^T S z = m``, ``z = (S + t I)^-1 c`` (the GUIDE's Lagrange condition), by a
+  double-pole model of ``F(t) = z^T S z``, started from the values at t = 0 that the unshifted
+  factor gives; distance ``|t| |z|``.
 
-- ``e = c^T A c = |L^-1 c|^2`` and the verdict ``e < m`` (early rejection stops at the first
-  failure);
-- d1 along ``h = A c`` (Eq. 25): ``b = |h|``, ``a = |L^-1 h|^2 / |h|^2`` (Eq. 27);
-- d2: the confocal root s of ``c^T (S - s I)^-1 c = m`` (Eq. 30) by Newton on
-  ``psi(s) = 1 / f(s) - 1 / m``, which is concave (Cauchy-Schwarz), so after at most one
-  overshoot the iteration converges monotonically; a failed Cholesky of ``S - s I`` marks
-  ``s >= min eig(S)`` and triggers bisection;
-- the exact distance: t with ``z^T S z = m``, ``z = (S + t I)^-1 c`` (the Lagrange condition of the
-  GUIDE in matrix form), by Newton on ``F(t)^-1/2`` (a power mean of ``mu_k + t``, so concave),
-  distance ``|t| |z|``.
-
-A grasp whose matrices are (nearly) singular, or whose root iteration does not settle, gets
-status 1 and is recomputed by the reference implementation (numpy, eigen-decomposition).
+A grasp whose matrices are (nearly) singular, or whose root iteration does not settle (or settles
+within 1e-7 of a pole, where rounding would show), gets status 1 and is recomputed by the reference
+implementation (numpy, eigen-decomposition).
 """
 
 from __future__ import annotations
