@@ -1,0 +1,141 @@
+"""Contact sampling on meshes: area-weighted surface points and antipodal-style candidates.
+
+Facet-centroid grasps (the paper's) are :func:`ellipgrasp.mesh.facet_grasps`. Here:
+
+- :func:`surface_contacts` / :func:`surface_grasps`: points uniform over the surface area, normals
+  interpolated from the vertex normals (barycentric weights; a corner across a sharp edge, over 30
+  deg, keeps the face's normal), flipped inward;
+- :func:`antipodal_grasps`: a contact, the point where the inward normal's line leaves the object,
+  kept when the line lies in both friction cones (the classic two-finger antipodal test); for more
+  fingers the others are surface points.
+
+All seeded (``seed``), all batched: results are Grasps with batch shape (count,).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from ._validate import require_positive_int
+from .grasp import Grasp
+from .mesh import MeshObject
+
+
+def surface_contacts(obj: MeshObject, count: int, rng: np.random.Generator):
+    """``count`` area-weighted surface points (count, 3) with interpolated inward normals (count, 3)."""
+    mesh = obj.mesh
+    points, faces = trimesh.sample.sample_surface(mesh, count, seed=rng)
+    corners = mesh.faces[faces]  # (count, 3) vertex indices
+    weights = trimesh.triangles.points_to_barycentric(mesh.triangles[faces], points)
+    face_normals = mesh.face_normals[faces]
+    corner_normals = mesh.vertex_normals[corners]  # (count, 3, 3)
+    # across a sharp edge (vertex normal over 30 deg from the face's) the face's own normal is used
+    sharp = np.einsum("nkd,nd->nk", corner_normals, face_normals) < np.cos(np.radians(30.0))
+    corner_normals = np.where(sharp[..., None], face_normals[:, None, :], corner_normals)
+    normals = np.einsum("nk,nkd->nd", weights, corner_normals)
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    # a vertex normal average that cancels (a sharp edge) falls back to the face's normal
+    normals = np.where(length > 1e-9, normals / np.where(length > 1e-9, length, 1.0), face_normals)
+    return np.asarray(points, dtype=np.float64), -normals
+
+
+def surface_grasps(obj: MeshObject, fingers: int, count: int, friction: float = 0.5, max_force: float = 1.0,
+                   min_force: float = 0.0, seed: int | None = 0) -> Grasp:
+    """Random grasps of ``fingers`` area-weighted surface contacts (batch shape (count,))."""
+    fingers = require_positive_int(fingers, "fingers")
+    count = require_positive_int(count, "count")
+    rng = np.random.default_rng(seed)
+    points, normals = surface_contacts(obj, fingers * count, rng)
+    shape = (count, fingers, 3)
+    return Grasp(points.reshape(shape), normals.reshape(shape), friction, max_force, min_force, obj.torque_scale,
+                 obj.center)
+
+
+def first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, chunk: int = 4_000_000):
+    """Nearest ray-triangle hits (Moller-Trumbore, vectorised over rays and faces, no spatial index).
+
+    Returns ray indices (k,), face indices (k,) and distances (k,) of the rays that hit.
+    """
+    tri = mesh.triangles  # (F, 3, 3)
+    v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    rows = max(1, chunk // len(tri))
+    best_t = np.full(len(origins), np.inf)
+    best_f = np.full(len(origins), -1)
+    for lo in range(0, len(origins), rows):
+        o, d = origins[lo:lo + rows, None, :], directions[lo:lo + rows, None, :]
+        pv = np.cross(d, e2[None])
+        det = np.sum(e1[None] * pv, axis=-1)
+        ok = np.abs(det) > 1e-15
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        tv = o - v0[None]
+        u = np.sum(tv * pv, axis=-1) * inv
+        qv = np.cross(tv, e1[None])
+        v = np.sum(d * qv, axis=-1) * inv
+        t = np.sum(e2[None] * qv, axis=-1) * inv
+        hit = ok & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0) & (t > 0.0)
+        t = np.where(hit, t, np.inf)
+        face = np.argmin(t, axis=1)
+        best_t[lo:lo + rows] = t[np.arange(len(face)), face]
+        best_f[lo:lo + rows] = face
+    rays = np.flatnonzero(np.isfinite(best_t))
+    return rays, best_f[rays], best_t[rays]
+
+
+def antipodal_pairs(obj: MeshObject, count: int, friction: float, rng: np.random.Generator,
+                    max_rounds: int = 50):
+    """``count`` antipodal contact pairs: points (count, 2, 3) and inward normals (count, 2, 3).
+
+    A surface point p1 with inward normal n1 is paired with the first exit of the ray from p1 along
+    n1; the pair is kept when the line p1 -> p2 makes an angle of at most atan(friction) with both
+    inward normals (so equal and opposite forces along it lie in both cones).
+    """
+    mesh = obj.mesh
+    cos_limit = 1.0 / np.sqrt(1.0 + float(friction) ** 2)
+    found_p, found_n = [], []
+    have = 0
+    scale = float(np.max(mesh.extents))
+    for _ in range(max_rounds):
+        batch = max(64, 4 * (count - have))
+        p1, n1 = surface_contacts(obj, batch, rng)
+        origins = p1 + 1e-6 * scale * n1
+        rays, faces, distance = first_hits(mesh, origins, n1)
+        if len(rays) == 0:
+            continue
+        p2 = origins[rays] + distance[:, None] * n1[rays]
+        n2 = -mesh.face_normals[faces]
+        line = p2 - p1[rays]
+        length = np.linalg.norm(line, axis=1)
+        ok = length > 1e-9 * scale
+        d = line / np.where(ok, length, 1.0)[:, None]
+        ok &= (np.sum(d * n1[rays], axis=1) >= cos_limit) & (np.sum(-d * n2, axis=1) >= cos_limit)
+        if ok.any():
+            found_p.append(np.stack([p1[rays][ok], p2[ok]], axis=1))
+            found_n.append(np.stack([n1[rays][ok], n2[ok]], axis=1))
+            have += int(ok.sum())
+        if have >= count:
+            break
+    if have < count:
+        raise ValueError(f"found only {have} antipodal pairs of {count} on {obj.name} with friction {friction}; "
+                         "raise the friction or sample surface grasps instead.")
+    return np.concatenate(found_p)[:count], np.concatenate(found_n)[:count]
+
+
+def antipodal_grasps(obj: MeshObject, fingers: int, count: int, friction: float = 0.5, max_force: float = 1.0,
+                     min_force: float = 0.0, seed: int | None = 0) -> Grasp:
+    """Antipodal-style grasps: an antipodal pair (:func:`antipodal_pairs`) plus ``fingers - 2``
+    area-weighted surface contacts (batch shape (count,))."""
+    fingers = require_positive_int(fingers, "fingers", minimum=2)
+    count = require_positive_int(count, "count")
+    if not float(friction) > 0.0:
+        raise ValueError(f"friction must be > 0; got {friction!r}.")
+    rng = np.random.default_rng(seed)
+    points, normals = antipodal_pairs(obj, count, friction, rng)
+    if fingers > 2:
+        extra_p, extra_n = surface_contacts(obj, (fingers - 2) * count, rng)
+        points = np.concatenate([points, extra_p.reshape(count, fingers - 2, 3)], axis=1)
+        normals = np.concatenate([normals, extra_n.reshape(count, fingers - 2, 3)], axis=1)
+    return Grasp(points, normals, friction, max_force, min_force, obj.torque_scale, obj.center)
+
+
+__all__ = ["antipodal_grasps", "antipodal_pairs", "surface_contacts", "surface_grasps"]
