@@ -344,29 +344,29 @@ def _combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
     """
     out[4] = 0.0
     _tridiagonal(S, c, D, W, ta, tb, ct, q)
-    if not _tri_factor(ta, tb, D, 0.0, _FLAT, ip, lr):
+    ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]  # the unshifted factor stays for d1 and d2
+    if not _tri_factor(ta, tb, D, 0.0, _FLAT, ip0, lr0):
         out[4] = 1.0
         return False
-    e = _tri_solve(ip, lr, ct, y, h, D)  # h = A c
+    e = _tri_solve(ip0, lr0, ct, y, h, D)  # h = A c
     out[0] = e
     inside = e < level
     hn = np.sqrt(_dot(h, h, D))
     if hn == 0.0 or e < 1e-8 * level:  # origin at (or next to) the centre: directions degenerate
         out[4] = 1.0
         return inside
-    f2 = _tri_quad(ip, lr, h, y, D)  # h^T A h
+    f2 = _tri_quad(ip0, lr0, h, y, D)  # h^T A h
     for i in range(D):
         z[i] = h[i] / hn
-    d1 = _line(ta, tb, D, level, e, h, hn, z, ip, lr, y)
-    if not _confocal(ta, tb, ct, D, level, e, inside, h, f2, ip, lr, y, u):
+    d1 = _line(ta, tb, D, level, e, h, hn, z, ip0, lr0, y)
+    if not _confocal(ta, tb, ct, D, level, e, inside, h, f2, ips, lrs, y, u):
         out[4] = 1.0
         return inside
     un = np.sqrt(_dot(u, u, D))
     for i in range(D):
         u[i] /= un
-    _tri_factor(ta, tb, D, 0.0, 0.0, ip, lr)
-    d2 = _line(ta, tb, D, level, e, h, hn, u, ip, lr, y)
-    dist = _distance(ta, tb, ct, D, level, e, hn * hn, f2, ip, lr, y, z, q)
+    d2 = _line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
+    dist = _distance(ta, tb, ct, D, level, e, hn * hn, f2, ips, lrs, y, z, q)
     if dist < 0.0:
         out[4] = 1.0
         return inside
@@ -485,21 +485,21 @@ def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj,
                 continue
             # d2 on the tridiagonal form (h and A c recomputed there; e and the verdict as above)
             _tridiagonal(Sj[j], cj[j], D, W, ta, tb, ct, q)
-            if not _tri_factor(ta, tb, D, 0.0, 0.0, ip, lr):
+            ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]
+            if not _tri_factor(ta, tb, D, 0.0, 0.0, ip0, lr0):
                 res[2, b] = 1.0
                 return
-            e = _tri_solve(ip, lr, ct, y, zj[j], D)
+            e = _tri_solve(ip0, lr0, ct, y, zj[j], D)
             h = zj[j]
             hn = np.sqrt(_dot(h, h, D))
-            f2 = _tri_quad(ip, lr, h, y, D)
-            if not _confocal(ta, tb, ct, D, level, e, True, h, f2, ip, lr, y, u):
+            f2 = _tri_quad(ip0, lr0, h, y, D)
+            if not _confocal(ta, tb, ct, D, level, e, True, h, f2, ips, lrs, y, u):
                 res[2, b] = 1.0
                 return
             un = np.sqrt(_dot(u, u, D))
             for i in range(D):
                 u[i] /= un
-            _tri_factor(ta, tb, D, 0.0, 0.0, ip, lr)
-            d2 = _line(ta, tb, D, level, e, h, hn, u, ip, lr, y)
+            d2 = _line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
             if not np.isfinite(d2):
                 res[2, b] = 1.0
                 return
@@ -584,7 +584,8 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
     S = np.empty((D, D))
     L = np.zeros((D, D))
     W = np.empty((D, D))
-    ta, tb, ct, ip, lr = np.empty(D), np.zeros(D), np.empty(D), np.empty(D), np.zeros(D)
+    # ip, lr: two factorisations' scratch (the unshifted one, then the shifted ones of the roots)
+    ta, tb, ct, ip, lr = np.empty(D), np.zeros(D), np.empty(D), np.empty(2 * D), np.zeros(2 * D)
     c, y, h, z, q, u = np.empty(D), np.empty(D), np.empty(D), np.empty(D), np.empty(D), np.empty(D)
     out = np.empty(5)
     Sj = np.empty((J, D, D))
