@@ -106,6 +106,30 @@ def _eigen_terms(A_inv: np.ndarray, c: np.ndarray):
     return mu, lam, g, flat, g_null2
 
 
+def solve_symmetric(S: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """x = S^-1 c for (..., D, D) symmetric S and (..., D) c; the pseudo-inverse where some S in the
+    batch is singular (a flat combination)."""
+    try:
+        return np.linalg.solve(S, c[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+
+
+def _signed_from_terms(lam, g, flat, g_null2, e_range, level):
+    """Signed exact distance (positive inside) from the eigen terms; a flat ellipsoid gets minus the
+    distance to the flat solid ellipsoid (0 when the origin is in it)."""
+    distance = ellipsoid_distance(lam, g, level)
+    signed = np.where(e_range < level, distance, -distance)
+    off = np.sqrt(g_null2 + np.where(e_range > level, distance, 0.0) ** 2)
+    return np.where(flat, -off, signed) + 0.0  # + 0.0 turns -0.0 into 0.0
+
+
+def signed_distance(A_inv: np.ndarray, c: np.ndarray, level: float = 1.0) -> np.ndarray:
+    """Signed distance from the origin to the boundary of {(w - c)^T A (w - c) <= level}, (...) float."""
+    _, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+    return _signed_from_terms(lam, g, flat, g_null2, np.sum(lam * g * g, axis=-1), level)
+
+
 def _line_distance(lam, g, h, e, m, fallback):
     """Signed distance from the origin to the boundary along direction h (eigenbasis).
 
@@ -129,11 +153,7 @@ def _measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):
     e_range = np.sum(lam * g * g, axis=-1)
     e = np.where(flat & (g_null2 > 0.0), np.inf, e_range)
 
-    distance = ellipsoid_distance(lam, g, m)
-    signed = np.where(e < m, distance, -distance)
-    # Flat combination: minus the distance to the flat solid ellipsoid (0 when the origin is in it).
-    off = np.sqrt(g_null2 + np.where(e_range > m, distance, 0.0) ** 2)
-    signed = np.where(flat, -off, signed) + 0.0  # + 0.0 turns -0.0 into 0.0
+    signed = _signed_from_terms(lam, g, flat, g_null2, e_range, m)
 
     # Direction of the homothetic ellipsoid's normal at the origin, A c (Eq. 25).
     h1 = lam * g
@@ -241,11 +261,7 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = 100, to
     best_phi = np.full(shapes.shape[:-3], -np.inf)
     best_beta = beta.copy()
     for _ in range(iterations):
-        S = np.sum(shapes / beta[..., None, None], axis=-3)
-        try:
-            x = np.linalg.solve(S, c[..., None])[..., 0]
-        except np.linalg.LinAlgError:  # a flat combination somewhere in the batch
-            x = (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+        x = solve_symmetric(np.sum(shapes / beta[..., None, None], axis=-3), c)
         phi = np.einsum("...D,...D->...", c, x)
         gain = phi - best_phi
         better = gain > 0.0
@@ -280,11 +296,7 @@ def best_scalings(grasp: Grasp, cone, space: str = "wrench", weights: str = "uni
         Mt = M * (t * t)[:, None, :, None, None]
         if weights == "optimal":
             return optimal_weights(Mt, c, iterations=40)[1].max(axis=1)
-        S = Mt.sum(axis=2)
-        try:
-            x = np.linalg.solve(S, c[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            x = (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+        x = solve_symmetric(Mt.sum(axis=2), c)
         return (np.einsum("bjD,bjD->bj", c, x) / m).max(axis=1)
 
     lowest = np.where(flat.max_force > 0.0, flat.min_force / flat.max_force, 1.0)
@@ -310,11 +322,13 @@ def _reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confoc
     idx = np.arange(m)
     for start in range(0, B, chunk):
         part = slice(start, min(B, start + chunk))
-        c, A_inv = _combine(centers[part], shapes[part], combos)
-        level = m
         if weights == "optimal":
+            c = centers[part][:, idx, combos].sum(axis=-2)
             _, _, A_inv = optimal_weights(shapes[part][:, idx, combos], c)
             level = 1.0
+        else:
+            c, A_inv = _combine(centers[part], shapes[part], combos)
+            level = m
         for key, value in zip(keys, _measures(A_inv, c, level, confocal)):
             out[key][part] = value
         if weights == "optimal":
@@ -365,7 +379,7 @@ def _kernel_inputs(grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
     if space == "wrench" and grasp.dim == 3 and cone.name in _KERNEL_MODELS:
         return {"arrays": _flat_arrays(grasp), "cone": cone}
     centers, shapes = contact_terms(grasp.reshape(-1), cone, space)
-    return {"centers": np.ascontiguousarray(centers), "shapes": np.ascontiguousarray(shapes)}
+    return {"centers": centers, "shapes": shapes}
 
 
 #: Cone models the spatial kernel builds itself (others pass their terms in).
@@ -469,16 +483,13 @@ def evaluate_ellipsoid(
     early = bool(early_rejection)
     cone_option = cone.name if cone.name != "custom" else [list(t) for t in cone.ellipsoids]
     options = {"cone": cone_option, "space": space, "confocal": confocal, "early_rejection": early,
-               "kernel": "numba" if use_numba else "numpy", "weights": weights}
+               "kernel": "numba" if use_numba else "numpy", "weights": weights, "scaling": bool(scaling)}
 
-    options["scaling"] = bool(scaling)
     scalings = None
     if scaling:
         scalings = best_scalings(grasp, cone, space, weights)
-        grasp = grasp._map(lambda a, tail: a)  # a copy of the arrays' views, then the scaled force bound
-        scaled = np.ascontiguousarray(grasp.max_force * scalings)
-        scaled.setflags(write=False)  # read-only like every Grasp array
-        object.__setattr__(grasp, "max_force", scaled)
+        grasp = Grasp(grasp.points, grasp.normals, grasp.friction, grasp.max_force * scalings, grasp.min_force,
+                      grasp.torque_scale, grasp.center, grasp.tangents)
     m = grasp.contact_count
     combos = combinations(m, cone.count)
     J = len(combos)

@@ -31,10 +31,17 @@ FC_TOLERANCE = 1e-6
 
 
 def _contact_data(grasp: Grasp, space: str):
-    """(B, m, D, d) grasp maps and (B, m, d) normals, (B, m) friction, max and min force."""
+    """Per flat grasp: (B, m, D, d) grasp maps, (B, m, d) normals, (B, m, d-1, d) tangents (rows),
+    (B, m) friction, max and min force; computed once and shared by the SOCP and the search."""
     flat = grasp.reshape(-1)
-    G = grasp_maps(flat, space)
-    return G, flat.normals, flat.friction, flat.max_force, flat.min_force
+    tangents = np.swapaxes(flat.frames, -1, -2)[:, :, :-1, :]
+    return grasp_maps(flat, space), flat.normals, tangents, flat.friction, flat.max_force, flat.min_force
+
+
+def _support_data(data):
+    """The arguments of :func:`_support` out of :func:`_contact_data` (no tangents)."""
+    G, n, _, mu, fmax, fmin = data
+    return G, n, mu, fmax, fmin
 
 
 def support_function(grasp: Grasp, directions: np.ndarray, norm: str = "linf", space: str = "wrench") -> np.ndarray:
@@ -51,7 +58,7 @@ def support_function(grasp: Grasp, directions: np.ndarray, norm: str = "linf", s
     (..., N) float, wrench units.
     """
     require_choice(norm, "norm", NORMS)
-    G, n, mu, fmax, fmin = _contact_data(grasp, space)
+    G, n, mu, fmax, fmin = _support_data(_contact_data(grasp, space))
     U = np.broadcast_to(np.asarray(directions, dtype=np.float64), grasp.batch_shape + np.shape(directions)[-2:])
     U = U.reshape((-1,) + U.shape[-2:])
     return _support(G, n, mu, fmax, fmin, U, norm).reshape(grasp.batch_shape + (U.shape[-2],))
@@ -96,7 +103,13 @@ def search_directions(grasp: Grasp, norm: str = "linf", space: str = "wrench", s
     require_choice(norm, "norm", NORMS)
     samples = require_positive_int(samples, "samples")
     starts = require_positive_int(starts, "starts")
-    G, n, mu, fmax, fmin = _contact_data(grasp, space)
+    values, directions = _search(_contact_data(grasp, space), norm, samples, starts, rounds, seed)
+    return values.reshape(grasp.batch_shape + (-1,)), directions.reshape(grasp.batch_shape + directions.shape[-2:])
+
+
+def _search(data, norm, samples, starts, rounds, seed):
+    """:func:`search_directions` on :func:`_contact_data`: (B, K) values, (B, K, D) directions."""
+    G, n, mu, fmax, fmin = _support_data(data)
     B, D = G.shape[0], G.shape[2]
     rng = np.random.default_rng(seed)
     U0 = _sample_directions(samples, D, seed)
@@ -126,7 +139,7 @@ def search_directions(grasp: Grasp, norm: str = "linf", space: str = "wrench", s
             hu = np.where(better, hj, hu)
             step = np.where(better, np.minimum(step * 1.5, 0.5), step * 0.5)
         all_h[part], all_u[part] = hu, u
-    return all_h.reshape(grasp.batch_shape + (-1,)), all_u.reshape(grasp.batch_shape + (-1, D))
+    return all_h, all_u
 
 
 def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
@@ -287,12 +300,12 @@ def _refine(G, n, tangents, mu, fmax, fmin, u, norm, iterations=12, tol=1e-12):
 def exact_radius(grasp: Grasp, norm: str = "linf", space: str = "wrench") -> np.ndarray:
     """(...) float: the largest r with the cross-polytope of radius r inside the exact GWS (SOCP)."""
     require_choice(norm, "norm", NORMS)
-    G, n, mu, fmax, fmin = _contact_data(grasp, space)
-    frames = np.swapaxes(grasp.reshape(-1).frames, -1, -2)  # (B, m, d, d) rows: tangents..., normal
-    out = np.empty(G.shape[0])
-    for b in range(G.shape[0]):
-        out[b] = _socp_radius(G[b], n[b], frames[b, :, :-1, :], mu[b], fmax[b], fmin[b], norm)
-    return out.reshape(grasp.batch_shape)
+    return _radii(_contact_data(grasp, space), norm).reshape(grasp.batch_shape)
+
+
+def _radii(data, norm):
+    """:func:`exact_radius` on :func:`_contact_data`, (B,)."""
+    return np.array([_socp_radius(*(x[b] for x in data), norm) for b in range(len(data[0]))])
 
 
 def evaluate_exact(
@@ -333,19 +346,19 @@ def evaluate_exact(
     require_choice(space, "space", ("wrench", "force"))
     require_choice(bound, "bound", BOUNDS)
     sides = require_positive_int(sides, "sides", minimum=3)
-    radius = exact_radius(grasp, norm, space)
+    samples = require_positive_int(samples, "samples")
+    starts = require_positive_int(starts, "starts")
+    data = _contact_data(grasp, space)
+    radius = _radii(data, norm).reshape(grasp.batch_shape)
     scale = np.max(grasp.max_force, axis=-1)
     verdict = radius > FC_TOLERANCE * scale
-    values, directions = search_directions(grasp, norm, space, samples, starts, rounds, seed)
-    values, directions = values.reshape(-1, values.shape[-1]), directions.reshape((-1,) + directions.shape[-2:])
-    if refine:  # polish every start of the force-closure grasps (different starts, different basins)
-        G, n, mu, fmax, fmin = _contact_data(grasp, space)
-        tangents = np.swapaxes(grasp.reshape(-1).frames, -1, -2)[:, :, :-1, :]
+    values, directions = _search(data, norm, samples, starts, rounds, seed)
+    if refine:  # polish the best starts of the force-closure grasps (different starts, different basins)
         order = np.argsort(values, axis=1)
         for b in np.flatnonzero(verdict.reshape(-1)):
+            one = tuple(x[b] for x in data)
             for k in order[b, :polish]:
-                values[b, k], directions[b, k] = _refine(G[b], n[b], tangents[b], mu[b], fmax[b], fmin[b],
-                                                         directions[b, k], norm)
+                values[b, k], directions[b, k] = _refine(*one, directions[b, k], norm)
     best = np.argmin(values, axis=1)
     epsilon = values[np.arange(len(best)), best].reshape(grasp.batch_shape)
     direction = directions[np.arange(len(best)), best].reshape(grasp.batch_shape + directions.shape[-1:])

@@ -35,22 +35,10 @@ from .._validate import require_choice
 from ..cones import resolve_cone
 from ..evaluation import Evaluation
 from ..grasp import Grasp
-from ._roots import ellipsoid_distance
 from ._scaling import search_scalings
-from .ellipsoid import _eigen_terms, contact_terms, optimal_weights
+from .ellipsoid import contact_terms, optimal_weights, signed_distance, solve_symmetric
 
 INNER = ("all", "threshold", "sqrt", "certificate")
-
-
-def _signed_distance(A_inv: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Signed distance from the origin to the boundary of {(w - c)^T A (w - c) <= 1}, (...) float."""
-    mu, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
-    e = np.sum(lam * g * g, axis=-1)
-    inside = (e < 1.0) & ~flat
-    distance = ellipsoid_distance(lam, g, np.ones(e.shape))
-    off = np.sqrt(g_null2 + np.where(e > 1.0, distance, 0.0) ** 2)
-    signed = np.where(inside, distance, -distance)
-    return np.where(flat, -off, signed) + 0.0
 
 
 def _psd_sqrt(M: np.ndarray) -> np.ndarray:
@@ -59,12 +47,17 @@ def _psd_sqrt(M: np.ndarray) -> np.ndarray:
     return (V * np.sqrt(np.maximum(w, 0.0))[..., None, :]) @ np.swapaxes(V, -1, -2)
 
 
+def _scaled(t, c_i, M_i):
+    """Centre sum_i t_i c_i (B, D) and shapes t_i^2 M_i (B, m, D, D) of the scaled contacts."""
+    return np.einsum("bm,bmD->bD", t, c_i), M_i * (t * t)[:, :, None, None]
+
+
 def _inner_ellipsoid(t, c_i, M_i, R_i, kind):
     """Centre (B, D) and A^-1 (B, D, D) of the inner ellipsoid {(w - c)^T A (w - c) <= 1} for the
     contact scalings t (B, m): threshold ``sum t_i^2 M_i``, sqrt ``(sum t_i R_i)^2``."""
-    c = np.einsum("bm,bmD->bD", t, c_i)
+    c, M = _scaled(t, c_i, M_i)
     if kind == "threshold":
-        return c, np.einsum("bm,bmDE->bDE", t * t, M_i)
+        return c, M.sum(axis=1)
     R = np.einsum("bm,bmDE->bDE", t, R_i)
     return c, R @ R
 
@@ -76,11 +69,7 @@ def _inner_value(t, c_i, M_i, R_i, kind):
     """
     c, S = _inner_ellipsoid(t, c_i, M_i, R_i, kind)
     with np.errstate(all="ignore"):
-        try:
-            x = np.linalg.solve(S, c[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            x = (np.linalg.pinv(S) @ c[..., None])[..., 0]
-    value = np.einsum("bD,bD->b", c, x)
+        value = np.einsum("bD,bD->b", c, solve_symmetric(S, c))
     return np.where(np.isfinite(value), value, np.inf)
 
 
@@ -94,13 +83,9 @@ def _certificate(t, c_i, M_i, R_i):
     ball of radius ``r = max(sqrt(min eig sum_i M_i), min singular value of sum_i R_i)`` (the two
     inner ellipsoids): the radius ``(1 - rho) r - |residual|`` is certified.
     """
-    c = np.einsum("bm,bmD->bD", t, c_i)
-    M = M_i * (t * t)[:, :, None, None]
+    c, M = _scaled(t, c_i, M_i)
     beta, _, S = optimal_weights(M, c)
-    try:
-        x = np.linalg.solve(S, c[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        x = (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+    x = solve_symmetric(S, c)
     residual = np.linalg.norm(np.einsum("bDE,bE->bD", S, x) - c, axis=-1)
     rho = (np.sqrt(np.maximum(np.einsum("bD,bmDE,bE->bm", x, M, x), 0.0)) / beta).max(axis=-1)
     ball = np.sqrt(np.maximum(np.linalg.eigvalsh(M.sum(axis=1))[..., 0], 0.0))
@@ -143,14 +128,14 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
             continue
         t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), *c_i.shape[:2], scaling_rounds)
              if scaling_rounds else np.ones(c_i.shape[:2]))
-        d = _signed_distance(*_inner_ellipsoid(t, c_i, M_i, R_i, kind)[::-1])
+        c, A_inv = _inner_ellipsoid(t, c_i, M_i, R_i, kind)
+        d = signed_distance(A_inv, c)
         extras[f"{kind}_distance"] = d.reshape(batch)
         extras[f"{kind}_scalings"] = t.reshape(batch + t.shape[-1:])
         best = np.maximum(best, d)
     if inner in ("all", "certificate"):
         B, m = c_i.shape[:2]
-        phi = lambda t: optimal_weights(M_i * (t * t)[:, :, None, None], np.einsum("bm,bmD->bD", t, c_i),  # noqa: E731
-                                        iterations=30)[1]
+        phi = lambda t: optimal_weights(*_scaled(t, c_i, M_i)[::-1], iterations=30)[1]  # noqa: E731
         t = search_scalings(phi, B, m, scaling_rounds) if scaling_rounds else np.ones((B, m))
         d = _certificate(t, c_i, M_i, R_i)
         extras["certificate_radius"] = d.reshape(batch)
