@@ -464,6 +464,8 @@ def evaluate_ellipsoid(
         inside its cone) that bring the origin deepest inside, then evaluate the scaled model; the
         extra ``scalings`` (..., m) holds t. The paper's fixed-size ellipsoids need the contacts'
         ellipsoid centres to balance; the cones themselves are scale-free.
+        Use it with ``weights="optimal"``: with the paper's uniform weights the search exploits
+        Eq. 13's optimism (on 40 bunny grasps 62 % false positives against the exact cones).
 
     Returns
     -------
