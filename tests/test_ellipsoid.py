@@ -313,3 +313,27 @@ def test_scaled_single_model_with_optimal_weights_gives_the_exact_verdict():
     assert np.mean(ev.force_closure == exact.force_closure) >= 0.95
     assert not np.any(ev.force_closure & ~exact.force_closure)
     assert np.all((ev.scalings > 0.0) & (ev.scalings <= 1.0)) and np.allclose(ev.scalings.max(axis=-1), 1.0)
+
+
+def test_exact_distance_of_a_symmetric_grasp_is_rotation_invariant_and_matches_brute_force():
+    """Regular-tetrahedron grasp on a sphere: the GWS centres sit at the origin up to rounding and
+    A^-1 has triple eigenvalues; rotating the grasp must not change the distance (it did, from 5.32
+    down to 1.14, when rounding in the repeated largest eigenvalues swamped the tiny root)."""
+    t = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3.0)
+    rng = np.random.default_rng(1)
+    values = []
+    for k in range(4):
+        R = np.linalg.qr(rng.normal(size=(3, 3)))[0] if k else np.eye(3)
+        w = t @ R.T
+        g = Grasp(0.05 * w, -w, 0.5, 5.0, torque_scale=20.0)
+        ev = evaluate(g, kernel="numpy")
+        values.append(float(ev.distance))
+    assert values == pytest.approx([values[0]] * 4, rel=1e-9)
+    # brute force on the combination with the smallest distance: min |c + L u| over unit u
+    c, A_inv, _ = gws_ellipsoids(g)
+    j = int(np.argmin(ev.combination_distance))
+    L = np.linalg.cholesky(4.0 * A_inv[j])
+    best = min(minimize(lambda u: np.linalg.norm(c[j] + L @ (u / np.linalg.norm(u))), rng.normal(size=6),
+                        method="Nelder-Mead", options={"maxiter": 20000, "xatol": 1e-10, "fatol": 1e-12}).fun
+               for _ in range(20))
+    assert values[-1] == pytest.approx(best, rel=1e-6)

@@ -87,11 +87,20 @@ def confocal_gap(mu: np.ndarray, g: np.ndarray, target: np.ndarray) -> np.ndarra
 def ellipsoid_distance(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
     """Euclidean distance from the origin to the boundary ``(w - c)^T A (w - c) = m``.
 
+    The length of :func:`nearest_point`; same arguments. Returns (...) float, unsigned (the caller
+    signs it by ``e < m``).
+    """
+    return np.sqrt(np.sum(np.square(nearest_point(lam, g, m)), axis=-1))
+
+
+def nearest_point(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
+    """The point of the boundary ``(w - c)^T A (w - c) = m`` nearest the origin, in A's eigenbasis.
+
     Works in A's eigenbasis (``lam`` its eigenvalues, ``g = V^T c``). Eigenvalues equal to 0 mark
     directions the ellipsoid does not extend in and are skipped (the caller adds the off-range
-    part). Lagrange: the nearest boundary point is ``y_k = -g_k / (1 + t lam_k)`` with t the root of
-    ``sum_k lam_k g_k^2 / (1 + t lam_k)^2 = m`` on ``t > -1 / max(lam)`` (GUIDE section 2, one
-    monotone root), solved in ``u = 1 + t max(lam)``.
+    part). Lagrange: the nearest boundary point is ``p = g + y`` with ``y_k = -g_k / (1 + t lam_k)``
+    and t the root of ``sum_k lam_k g_k^2 / (1 + t lam_k)^2 = m`` on ``t > -1 / max(lam)`` (GUIDE
+    section 2, one monotone root), solved in ``u = 1 + t max(lam)``.
 
     Parameters
     ----------
@@ -101,13 +110,16 @@ def ellipsoid_distance(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
 
     Returns
     -------
-    (...) float, unsigned distance (the caller signs it by ``e < m``).
+    (..., D) float, the nearest point's eigen-coordinates (0 on skipped directions).
     """
     g2 = g * g
     lam_max = np.max(lam, axis=-1, keepdims=True)
     r = lam / lam_max  # (..., D) in [0, 1]
     active = r > 0.0
     top = r >= 1.0 - 1e-12
+    # eigenvalues within 1e-12 of the largest are the largest (their differences are rounding): with
+    # the origin near the centre the root u is tiny and den = 1 - r + r u would be swamped by 1 - r
+    r = np.where(top, 1.0, r)
     e = np.sum(lam * g2, axis=-1)
     root_e = np.sqrt(e / m)
     g2_top = np.sum(np.where(top, g2, 0.0), axis=-1)
@@ -138,10 +150,11 @@ def ellipsoid_distance(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
     u = np.where(degenerate, 0.0, u)
     den = 1.0 - r + r * u[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        moved = np.where(active & (g2 > 0.0), g2 * ((u[..., None] - 1.0) * r / den) ** 2, 0.0)
+        point = np.where(active & (g2 > 0.0), g * ((u[..., None] - 1.0) * r / den), 0.0)
         on_top = np.where(active & (g2 > 0.0), lam * g2 / den**2, 0.0)
-    dist2 = np.sum(np.where(top & degenerate[..., None], 0.0, moved), axis=-1)
-    # Degenerate: the top components take what the constraint leaves.
+    # Degenerate: the first top axis takes what the constraint leaves (the point is not unique).
     rest = np.sum(np.where(top, 0.0, on_top), axis=-1)
-    dist2 = dist2 + np.where(degenerate, np.maximum(m - rest, 0.0) / lam_max[..., 0], 0.0)
-    return np.sqrt(np.maximum(dist2, 0.0))
+    first_top = np.arange(lam.shape[-1]) == np.argmax(top, axis=-1)[..., None]
+    extra = np.sqrt(np.maximum(m - rest, 0.0) / lam_max[..., 0])
+    degenerate_top = top & degenerate[..., None]
+    return np.where(degenerate_top, np.where(first_top, extra[..., None], 0.0), point)
