@@ -12,7 +12,7 @@
   factor gives; distance ``|t| |z|``.
 
 A grasp whose matrices are (nearly) singular, or whose root iteration does not settle (or settles
-within 1e-7 of a pole, where rounding would show), gets status 1 and is recomputed by the reference
+within POLE_GAP of a pole, where rounding would show), gets status 1 and is recomputed by the reference
 implementation (numpy, eigen-decomposition).
 """
 
@@ -22,6 +22,8 @@ import numpy as np
 from numba import njit, prange
 
 _MAX_ITER = 100
+#: Confocal roots closer to the pole than this share of the mean eigenvalue go to the reference.
+POLE_GAP = 1e-10
 _FLAT = 1e-10  # pivot^2 below this share of the largest diagonal entry: leave to the reference
 
 
@@ -299,9 +301,10 @@ def _confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
                 new = hi - 2.0 * (abs(hi) + scale)
         if abs(new - x) <= 1e-15 * (abs(x) + scale):
             # next to the pole (mu_min - x tiny, estimated by f / f'), x's rounding is amplified in u
-            # (measured: 6e-8 relative in d2 at a gap of 1e-13 x scale, growing like its inverse
-            # square root): below 1e-7 x scale leave such grasps to the reference
-            settled = f / f1 >= 1e-7 * (abs(x) + scale)
+            # (measured: 6e-8 relative in d2 at a gap of 1e-13 x scale; at gaps above POLE_GAP x scale
+            # the worst of 8,192 near-symmetric planner grasps was 3e-12): below it leave such grasps
+            # to the reference
+            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
             break
         if not _tri_factor(a, b, D, -new, 0.0, ip, lr):
             hi = new
@@ -314,14 +317,14 @@ def _confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
         if step <= 1e-6 * (f1 / f2):
             # a model step of at most 1e-6 of the model's pole distance (f' / (f''/2)): x is within
             # about 1e-18 of that of the root (third order), below rounding
-            settled = f / f1 >= 1e-7 * (abs(x) + scale)
+            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
             break
         if f < level:
             lo = x
         elif f > level:
             hi = x
         else:
-            settled = f / f1 >= 1e-7 * (abs(x) + scale)
+            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
             break
     return settled
 
