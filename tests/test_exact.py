@@ -77,3 +77,13 @@ def test_bad_options_name_the_argument():
         evaluate(g, "exact", norm="l2")
     with pytest.raises(ValueError, match="samples"):
         evaluate(g, "exact", samples=0)
+
+
+def test_epsilon_converged_on_a_bunny_grasp_with_a_narrow_basin():
+    # grasp 551 of 600 4-contact bunny facet grasps (seed 7): 12 search starts (the earlier default)
+    # stopped 4 % above the minimum; 10x more search finds 0.516680
+    pytest.importorskip("pybullet_data", reason="the paper extra (pybullet) provides the Stanford bunny")
+    from ellipgrasp.mesh import bunny_object, facet_grasps
+
+    g = facet_grasps(bunny_object(), 4, 600, 0.5, 5.0, seed=7)[551]
+    assert float(evaluate(g, "exact").epsilon) == pytest.approx(0.516680, rel=1e-3)

@@ -33,6 +33,9 @@ MODELS = {
     "ellipsoid single, optimal weights": ("ellipsoid", {"cone": "single", "weights": "optimal"}),
     "ellipsoid single, optimal weights, scaled": ("ellipsoid", {"cone": "single", "weights": "optimal",
                                                                 "scaling": True}),
+    "ellipsoid paper, refined quality": ("ellipsoid", {"cone": "paper", "refine": True}),
+    "ellipsoid single, optimal weights, scaled, refined": ("ellipsoid", {"cone": "single", "weights": "optimal",
+                                                                         "scaling": True, "refine": True}),
     "sound (inner ellipsoids)": ("sound", {}),
 }
 FULL = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8)}
@@ -124,12 +127,13 @@ def targets(rows: list[dict], scatter: dict) -> dict:
     """The issue's targets: best non-sound agreement and correlation on 4-contact bunny grasps at
     friction 0.5, and the sound model's false positives and acceptance of clearly stable grasps."""
     head = [r for r in headline(rows) if not r["model"].startswith("sound")]
-    best = max(head, key=lambda r: r["agreement"])
+    best = max(head, key=lambda r: (r["agreement"], r["pearson"] if r["pearson"] is not None else -1.0))
     best_corr = max((r for r in head if r["pearson"] is not None), key=lambda r: r["pearson"])
     sound = next(name for name in MODELS if name.startswith("sound"))
     q, e, a, b = (np.concatenate(x) for x in scatter[sound])
     big = b & (e > 0.1 * e.max())
-    return {"best_agreement": {"model": best["model"], "value": best["agreement"], "target": 0.97},
+    return {"best_agreement": {"model": best["model"], "value": best["agreement"], "target": 0.97,
+                               "pearson": best["pearson"]},
             "best_pearson": {"model": best_corr["model"], "value": best_corr["pearson"], "target": 0.98},
             "sound_false_positives": int(np.sum(a & ~b)), "sound_grasps": int(a.size),
             "sound_quality_above_epsilon": int(np.sum(q > e + 1e-9)),
@@ -181,10 +185,12 @@ def _markdown(results: dict, quick: bool) -> str:
     lines += ["", "## Targets", "",
               f"- Best non-sound verdict agreement (4 contacts, friction 0.5): {_fmt(t['best_agreement']['value'], True)} "
               f"by {t['best_agreement']['model']} (target 97 %: {met(t['best_agreement']['value'] >= 0.97)}).",
-              f"- Best correlation with the exact epsilon on both-FC grasps: {_fmt(t['best_pearson']['value'])} by "
-              f"{t['best_pearson']['model']} (target 0.98: {met(t['best_pearson']['value'] >= 0.98)}). The ellipsoid "
-              "qualities measure a smaller set than the exact GWS (inner cone models, scaled contacts), whose shape "
-              "differs from grasp to grasp, so they rank grasps well but are not proportional to epsilon.",
+              f"- Its quality's correlation with the exact epsilon on both-FC grasps: "
+              f"{_fmt(t['best_agreement']['pearson'])} (target 0.98: {met((t['best_agreement']['pearson'] or 0) >= 0.98)}); "
+              f"the best of any model: {_fmt(t['best_pearson']['value'])} by {t['best_pearson']['model']}. d1, d2 and "
+              "d_min measure an approximate GWS whose shape relative to the true one differs from grasp to grasp, so "
+              "they rank grasps only roughly like epsilon; the refined quality (`refine=True`) is the true cones' "
+              "support function at the ellipsoids' weakest directions after a short local search.",
               f"- Sound model, every configuration ({t['sound_grasps']} grasps): {t['sound_false_positives']} false "
               f"positives, {t['sound_quality_above_epsilon']} qualities above the exact epsilon; it accepts "
               f"{_fmt(t['sound_acceptance_large_epsilon'], True)} of the {t['sound_large_epsilon_grasps']} exact "

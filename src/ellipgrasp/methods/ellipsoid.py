@@ -304,6 +304,47 @@ def best_scalings(grasp: Grasp, cone, space: str = "wrench", weights: str = "uni
     return t.reshape(grasp.batch_shape + (m,))
 
 
+def _weighted_ellipsoids(centers: np.ndarray, shapes: np.ndarray, combos: np.ndarray, weights: str):
+    """Each combination's GWS ellipsoid: c (B, J, D), A^-1 (B, J, D, D) and its level.
+
+    ``"uniform"``: Eq. 13 at level m; ``"optimal"``: the optimal-weight outer ellipsoid of the
+    combination's Minkowski sum at level 1.
+    """
+    if weights == "optimal":
+        idx = np.arange(combos.shape[1])
+        c = centers[:, idx, combos].sum(axis=-2)
+        return c, optimal_weights(shapes[:, idx, combos], c)[2], 1.0
+    c, A_inv = _combine(centers, shapes, combos)
+    return c, A_inv, float(combos.shape[1])
+
+
+def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, weights: str,
+             force_closure: np.ndarray):
+    """Quality on the true cones of ``original`` from the weakest directions of ``model``'s GWS
+    ellipsoids (support_refine), for the grasps the ellipsoid verdict accepts.
+
+    Returns (B,) value (NaN where not accepted), (B, D) direction (NaN likewise), (B,) bool
+    still possible (False where a direction with h <= 0 was found).
+    """
+    from .support_refine import refine_on_cones, weakest_directions
+
+    flat_model, flat_original = model.reshape(-1), original.reshape(-1)
+    accepted = np.flatnonzero(np.reshape(force_closure, -1))
+    centers, shapes = contact_terms(flat_model[accepted], cone, space)
+    D = centers.shape[-1]
+    value = np.full(flat_model.size, np.nan)
+    direction = np.full((flat_model.size, D), np.nan)
+    possible = np.ones(flat_model.size, dtype=bool)
+    chunk = max(1, _CHUNK_ENTRIES // (len(combos) * D * D * combos.shape[1]))
+    for start in range(0, len(accepted), chunk):
+        rows = accepted[start:start + chunk]
+        part = slice(start, start + len(rows))
+        c, A_inv, level = _weighted_ellipsoids(centers[part], shapes[part], combos, weights)
+        v, u, ok = refine_on_cones(flat_original[rows], weakest_directions(A_inv, c, level), space)
+        value[rows], direction[rows], possible[rows] = v, u, ok
+    return value, direction, possible
+
+
 def _reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confocal: str, combos: np.ndarray,
                       weights: str = "uniform") -> dict:
     """Per-combination e, d1, d2, distance (B, J) and flat (B, J) by eigen-decomposition (numpy).
@@ -319,16 +360,9 @@ def _reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confoc
     chunk = max(1, _CHUNK_ENTRIES // (J * D * D * (m if weights == "optimal" else 1)))
     keys = ("e", "d1", "d2", "distance", "flat", "margin")
     out = {key: np.empty((B, J), dtype=bool if key == "flat" else np.float64) for key in keys}
-    idx = np.arange(m)
     for start in range(0, B, chunk):
         part = slice(start, min(B, start + chunk))
-        if weights == "optimal":
-            c = centers[part][:, idx, combos].sum(axis=-2)
-            _, _, A_inv = optimal_weights(shapes[part][:, idx, combos], c)
-            level = 1.0
-        else:
-            c, A_inv = _combine(centers[part], shapes[part], combos)
-            level = m
+        c, A_inv, level = _weighted_ellipsoids(centers[part], shapes[part], combos, weights)
         for key, value in zip(keys, _measures(A_inv, c, level, confocal)):
             out[key][part] = value
         if weights == "optimal":
@@ -435,6 +469,7 @@ def evaluate_ellipsoid(
     kernel: str = "auto",
     weights: str = "uniform",
     scaling: bool = False,
+    refine: bool = False,
 ) -> Evaluation:
     """Judge grasps by the paper's ellipsoidal method.
 
@@ -466,6 +501,13 @@ def evaluate_ellipsoid(
         ellipsoid centres to balance; the cones themselves are scale-free.
         Use it with ``weights="optimal"``: with the paper's uniform weights the search exploits
         Eq. 13's optimism (on 40 bunny grasps 62 % false positives against the exact cones).
+    refine : beyond the paper (``support_refine``): for the grasps the ellipsoids accept, measure
+        the quality on the true cones: start from the directions in which the GWS ellipsoids are
+        weakest (one per combination, plus 72 fixed directions), lower the true support function h by a
+        short local search (4 starts, 40 rounds of 12 proposals) and report ``quality`` = the h found, an upper bound
+        of the exact epsilon that tracks it far better than d_min. A direction with h <= 0 proves
+        the grasp is not force closure, so such grasps are rejected (never a new acceptance).
+        Extras ``refined_quality`` and ``refined_direction`` (NaN where the ellipsoids reject).
 
     Returns
     -------
@@ -485,9 +527,11 @@ def evaluate_ellipsoid(
     early = bool(early_rejection)
     cone_option = cone.name if cone.name != "custom" else [list(t) for t in cone.ellipsoids]
     options = {"cone": cone_option, "space": space, "confocal": confocal, "early_rejection": early,
-               "kernel": "numba" if use_numba else "numpy", "weights": weights, "scaling": bool(scaling)}
+               "kernel": "numba" if use_numba else "numpy", "weights": weights, "scaling": bool(scaling),
+               "refine": bool(refine)}
 
     scalings = None
+    original = grasp
     if scaling:
         scalings = best_scalings(grasp, cone, space, weights)
         grasp = Grasp(grasp.points, grasp.normals, grasp.friction, grasp.max_force * scalings, grasp.min_force,
@@ -515,6 +559,13 @@ def evaluate_ellipsoid(
             for key in _PER_ROWS:
                 extras[f"combination_{key}"] = per[key].reshape(batch + (J,))
     extras["combinations"] = combos
+    if refine:
+        value, direction, possible = _refined(original, grasp, cone, space, combos, weights, force_closure)
+        value, possible = value.reshape(batch), possible.reshape(batch)
+        force_closure = np.asarray(force_closure) & possible
+        d_min = np.where(np.isnan(value), d_min, np.where(possible, value, np.minimum(value, 0.0)))
+        extras["refined_quality"] = value
+        extras["refined_direction"] = direction.reshape(batch + direction.shape[-1:])
     if scalings is not None:
         extras["scalings"] = scalings
     return Evaluation(force_closure, d_min, "ellipsoid", options, extras)

@@ -111,7 +111,6 @@ def _search(data, norm, samples, starts, rounds, seed):
     """:func:`search_directions` on :func:`_contact_data`: (B, K) values, (B, K, D) directions."""
     G, n, mu, fmax, fmin = _support_data(data)
     B, D = G.shape[0], G.shape[2]
-    rng = np.random.default_rng(seed)
     U0 = _sample_directions(samples, D, seed)
     K = min(starts, len(U0))
     all_u = np.empty((B, K, D))
@@ -120,26 +119,41 @@ def _search(data, norm, samples, starts, rounds, seed):
     for lo in range(0, B, chunk):
         part = slice(lo, min(B, lo + chunk))
         args = (G[part], n[part], mu[part], fmax[part], fmin[part])
-        h0 = _support(*args, np.broadcast_to(U0, (G[part].shape[0],) + U0.shape), norm)  # (b, N)
+        U = np.broadcast_to(U0, (G[part].shape[0],) + U0.shape)
+        h0 = _support(*args, U, norm)  # (b, N)
         pick = np.argpartition(h0, K - 1, axis=1)[:, :K]
-        u = U0[pick]  # (b, K, D)
-        hu = np.take_along_axis(h0, pick, axis=1)
-        step = np.full(hu.shape, 0.2)
-        proposals = 24
-        for _ in range(rounds):
-            if np.all(step < 1e-9):
-                break
-            trial = u[:, :, None, :] + step[:, :, None, None] * rng.normal(size=u.shape[:2] + (proposals, D))
-            trial /= np.linalg.norm(trial, axis=-1, keepdims=True)
-            ht = _support(*args, trial, norm)  # (b, K, P)
-            j = np.argmin(ht, axis=-1)
-            hj = np.take_along_axis(ht, j[..., None], axis=-1)[..., 0]
-            better = hj < hu
-            u = np.where(better[..., None], np.take_along_axis(trial, j[..., None, None], axis=2)[:, :, 0], u)
-            hu = np.where(better, hj, hu)
-            step = np.where(better, np.minimum(step * 1.5, 0.5), step * 0.5)
-        all_h[part], all_u[part] = hu, u
+        all_h[part], all_u[part] = local_search(args, np.take_along_axis(U, pick[..., None], axis=1),
+                                                np.take_along_axis(h0, pick, axis=1), norm, rounds, 0.2, 24, seed)
     return all_h, all_u
+
+
+def local_search(args, u, hu, norm, rounds, step, proposals, seed):
+    """(1+P) evolution strategy on the sphere that lowers h from each start.
+
+    ``args`` are :func:`_support`'s contact arrays for b grasps, u (b, K, D) unit starts with their
+    values hu (b, K). Each round tries ``proposals`` perturbations of each start (the step grown by
+    1.5 on success, to at most 0.5 rad, and halved otherwise; stops once every step is below 1e-9).
+    The perturbations depend on (seed, K) only, never on the batch, so a grasp gets the same answer
+    alone or in any batch. Returns the final (b, K) values and (b, K, D) directions.
+    """
+    rng = np.random.default_rng(seed)
+    K, D = u.shape[1], u.shape[2]
+    step = np.full(hu.shape, float(step))
+    for _ in range(rounds):
+        if np.all(step < 1e-9):
+            break
+        noise = rng.normal(size=(K, proposals, D))
+        trial = u[:, :, None, :] + step[:, :, None, None] * noise
+        trial /= np.linalg.norm(trial, axis=-1, keepdims=True)
+        ht = _support(*args, trial, norm)  # (b, K, P)
+        j = np.argmin(ht, axis=-1)
+        hj = np.take_along_axis(ht, j[..., None], axis=-1)[..., 0]
+        live = step >= 1e-9  # a converged start stays put, whatever the rest of the batch does
+        better = (hj < hu) & live
+        u = np.where(better[..., None], np.take_along_axis(trial, j[..., None, None], axis=2)[:, :, 0], u)
+        hu = np.where(better, hj, hu)
+        step = np.where(better, np.minimum(step * 1.5, 0.5), np.where(live, step * 0.5, step))
+    return hu, u
 
 
 def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
@@ -313,7 +327,7 @@ def evaluate_exact(
     norm: str = "linf",
     space: str = "wrench",
     samples: int = 8000,
-    starts: int = 12,
+    starts: int = 40,
     rounds: int = 50,
     polish: int = 2,
     bound: str = "axes",

@@ -1,0 +1,71 @@
+"""Refined ellipsoid quality (refine=True): weakest directions and the true-cone support value."""
+
+import numpy as np
+import pytest
+
+from ellipgrasp import evaluate
+from ellipgrasp.methods.exact import support_function
+from ellipgrasp.methods.support_refine import weakest_directions
+
+from conftest import random_grasps
+
+
+def _ellipsoid_support(A_inv, c, level, U):
+    """h_E(u) = u.c + sqrt(level u^T A^-1 u) for directions U (N, D)."""
+    return U @ c + np.sqrt(level * np.einsum("nd,de,ne->n", U, A_inv, U))
+
+
+def test_weakest_direction_of_a_ball_is_against_its_centre():
+    c = np.array([0.3, -0.2, 0.1])
+    u = weakest_directions(np.eye(3) * 0.5, c, 2.0)  # radius 1 > |c|: the origin is inside
+    assert u == pytest.approx(-c / np.linalg.norm(c))
+    far = np.array([3.0, 0.0, 0.0])  # origin outside: the separating direction, h < 0
+    assert weakest_directions(np.eye(3), far, 1.0) == pytest.approx([-1.0, 0.0, 0.0])
+
+
+def test_weakest_direction_minimises_the_ellipsoid_support_function():
+    rng = np.random.default_rng(3)
+    U = rng.normal(size=(200000, 6))
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    for _ in range(5):
+        L = rng.normal(size=(6, 6))
+        A_inv = L @ L.T + 0.05 * np.eye(6)
+        c = rng.normal(size=6) * 0.8
+        u = weakest_directions(A_inv, c, 4.0)
+        best = _ellipsoid_support(A_inv, c, 4.0, u[None])[0]
+        assert np.linalg.norm(u) == pytest.approx(1.0)
+        assert best <= _ellipsoid_support(A_inv, c, 4.0, U).min() + 1e-9
+
+
+def test_flat_ellipsoid_gives_its_null_direction_against_the_centre():
+    A_inv = np.diag([0.0, 1.0, 2.0])
+    u = weakest_directions(A_inv, np.array([0.5, 0.1, 0.0]), 1.0)
+    assert u == pytest.approx([-1.0, 0.0, 0.0])
+
+
+def test_refined_quality_is_an_upper_bound_close_to_the_exact_epsilon():
+    g = random_grasps(60, 4, seed=21)
+    plain = evaluate(g, "ellipsoid")
+    refined = evaluate(g, "ellipsoid", refine=True)
+    exact = evaluate(g, "exact")
+    # rejection only: a direction with h <= 0 proves the true GWS misses the origin's neighbourhood
+    assert not np.any(refined.force_closure & ~plain.force_closure)
+    assert not np.any(plain.force_closure & ~refined.force_closure & exact.force_closure)
+    both = refined.force_closure & exact.force_closure
+    assert both.sum() >= 5
+    q, e = refined.quality[both], exact.epsilon[both]
+    assert np.all(q >= e - 1e-9)  # h at a unit direction: never below the minimum
+    assert np.median((q - e) / e) < 0.01
+    # the value is the true support function at the reported direction
+    u = refined.refined_direction[both]
+    assert support_function(g[both], u[:, None, :])[:, 0] == pytest.approx(q, rel=1e-12)
+    assert np.all(np.isnan(refined.refined_quality[~plain.force_closure]))
+
+
+def test_refined_grasp_alone_equals_its_batch_value():
+    g = random_grasps(12, 3, seed=5, friction=0.7)
+    batch = evaluate(g, "ellipsoid", refine=True)
+    for i in range(g.size):
+        one = evaluate(g[i], "ellipsoid", refine=True)
+        assert float(one.quality) == pytest.approx(float(batch.quality[i]), rel=1e-12)  # same search, BLAS rounding
+        assert bool(one.force_closure) == bool(batch.force_closure[i])
