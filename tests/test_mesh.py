@@ -64,3 +64,46 @@ def test_facet_grasps_rejects_bad_counts():
         facet_grasps(obj, 0, 3)
     with pytest.raises(ValueError, match="fingers must be at most the number of faces"):
         facet_grasps(obj, 10_000, 3)
+
+
+def test_inside_out_mesh_is_inverted_and_noted():
+    """A box wound inside out gets outward normals back, so contact normals point inwards."""
+    mesh = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
+    mesh.invert()
+    assert mesh.volume < 0
+    obj = mesh_object(mesh, "inverted box")
+    assert obj.mesh.volume == pytest.approx(8.0)
+    assert any("inside out" in note for note in obj.notes)
+    g = facet_grasps(obj, 3, 10, seed=1)
+    assert np.all(np.sum((obj.center - g.points) * g.normals, axis=-1) > 0)
+
+
+@pytest.mark.parametrize("extent, units", [(0.12, "metres"), (2.5, "metres"), (60.0, "millimetres"),
+                                           (2500.0, "millimetres"), (5e4, "unknown")])
+def test_units_guessed_from_the_largest_extent(extent, units):
+    obj = mesh_object(trimesh.creation.box(extents=(extent, extent / 2, extent / 3)))
+    assert obj.units.startswith(units)
+    assert f"units guessed: {obj.units}" in obj.describe()
+
+
+def test_nan_vertices_and_degenerate_faces():
+    mesh = trimesh.creation.box()
+    bad = trimesh.Trimesh(np.where(np.arange(8)[:, None] == 0, np.nan, mesh.vertices), mesh.faces, process=False)
+    with pytest.raises(ValueError, match="finite vertex"):
+        mesh_object(bad)
+    # a zero-area sliver added to a box is dropped and noted; the rest is untouched
+    vertices = np.vstack([mesh.vertices, [[0.5, 0.5, 0.5]]])
+    faces = np.vstack([mesh.faces, [[0, 0, 8]]])
+    obj = mesh_object(trimesh.Trimesh(vertices, faces, process=False), "box with a sliver")
+    assert len(obj.mesh.faces) == 12 and obj.watertight
+    assert any("zero-area" in note for note in obj.notes)
+
+
+def test_resolve_object_names_and_bad_names():
+    from ellipgrasp.mesh import SHAPES, resolve_object
+
+    for name in SHAPES:
+        obj = resolve_object(name)
+        assert obj.watertight and obj.units == "metres"
+    with pytest.raises(ValueError, match="mesh must be a mesh file, 'bunny' or one of"):
+        resolve_object("no-such-shape")

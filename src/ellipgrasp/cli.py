@@ -1,4 +1,5 @@
-"""Command line: ``ellipgrasp evaluate FILE``, ``ellipgrasp demo``.
+"""Command line: ``ellipgrasp evaluate FILE``, ``demo``, ``reproduce``, ``accuracy``, ``plan MESH``,
+``show MESH``, ``bench``.
 
 Only argument parsing and printing live here; everything is reachable from Python.
 """
@@ -94,6 +95,63 @@ def _accuracy_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan_command(args: argparse.Namespace) -> int:
+    from .mesh import resolve_object
+    from .plan import plan_grasps
+
+    obj = resolve_object(args.mesh)
+    result = plan_grasps(obj, fingers=args.fingers, top=args.top, time_budget=args.time_budget, friction=args.friction,
+                         max_force=args.max_force, cone=args.cone, seed=args.seed, check=not args.no_check,
+                         sides=args.sides)
+    search = {"seconds": result.seconds, "grasps_scored": result.evaluated, "rounds": result.rounds,
+              "check_seconds": result.check_seconds}
+    if args.format == "json":
+        out = {"mesh": obj.name, "units": obj.units, "settings": result.settings, "search": search,
+               "grasps": [p.to_dict() for p in result.grasps]}
+        print(json.dumps(out, indent=2))
+        return 0
+    print(obj.describe())
+    print(f"searched {result.seconds:.3f} s: {result.evaluated:,} grasps scored in {result.rounds} refinement rounds"
+          + ("" if args.no_check else f"; polyhedral check {result.check_seconds:.2f} s"))
+    rows = [[rank + 1, p.force_closure, p.quality, "-" if p.polyhedral_epsilon is None else p.polyhedral_epsilon]
+            for rank, p in enumerate(result.grasps)]
+    print(text_table(["grasp", "force closure", "quality (d_min)", f"polyhedral epsilon ({args.sides} sides)"], rows))
+    for rank, p in enumerate(result.grasps):
+        print(f"grasp {rank + 1}:")
+        print(text_table(["contact", "point", "inward normal"],
+                         [[i + 1, " ".join(f"{x:+.4f}" for x in p.grasp.points[i]),
+                           " ".join(f"{x:+.4f}" for x in p.grasp.normals[i])] for i in range(p.grasp.contact_count)]))
+    return 0
+
+
+def _show_command(args: argparse.Namespace) -> int:
+    from .mesh import resolve_object
+    from .scene import grasp_scene
+
+    obj = resolve_object(args.mesh)
+    grasps = read_grasps(args.grasp)
+    if not 1 <= args.index <= len(grasps):
+        raise ValueError(f"index must be between 1 and {len(grasps)} (the grasps in {args.grasp}); got {args.index}.")
+    name, grasp = grasps[args.index - 1]
+    if grasp.batch_shape != () or grasp.dim != 3:
+        raise ValueError(f"grasp must be one spatial grasp; {name} in {args.grasp} has batch shape {grasp.batch_shape} "
+                         f"and {grasp.dim}-D contacts.")
+    if args.out is None and args.png is None:
+        raise ValueError("out: give --out PAGE.html, --png PICTURE.png or both.")
+    scene = grasp_scene(obj, grasp, args.cone, args.sides)
+    if args.out is not None:
+        from .view import scene_figure
+
+        scene_figure(scene).write_html(args.out, include_plotlyjs=True, full_html=True)
+        print(f"wrote {args.out} (interactive page of {name})")
+    if args.png is not None:
+        from .plot import grasp_figure
+
+        grasp_figure(scene).savefig(args.png, dpi=110)
+        print(f"wrote {args.png} (picture of {name})")
+    return 0
+
+
 def _bench_command(args: argparse.Namespace) -> int:
     from .bench import bench_json, format_bench, run_bench
 
@@ -137,6 +195,31 @@ def build_parser() -> argparse.ArgumentParser:
     acc = commands.add_parser("accuracy", help="fast methods against exact circular-cone references")
     _study_arguments(acc, "accuracy", "one small configuration (seconds)")
     acc.set_defaults(run=_accuracy_command)
+
+    plan = commands.add_parser("plan", help="the best grasps of a mesh within a time budget")
+    plan.add_argument("mesh", help="mesh file (OBJ, STL, PLY, GLB, ...), 'bunny', or a built-in shape: "
+                                   "box, capsule, cylinder, icosphere, cone, torus")
+    plan.add_argument("--fingers", type=int, default=4)
+    plan.add_argument("--top", type=int, default=5, help="how many grasps to list (default 5)")
+    plan.add_argument("--time-budget", type=float, default=0.5, help="seconds of search (default 0.5)")
+    plan.add_argument("--friction", type=float, default=0.5)
+    plan.add_argument("--max-force", type=float, default=5.0, help="max normal force per finger [N]")
+    plan.add_argument("--cone", choices=["paper", "single"], default="paper", help="ellipsoid cone model")
+    plan.add_argument("--sides", type=int, default=6, help="pyramid sides of the polyhedral check")
+    plan.add_argument("--no-check", action="store_true", help="skip the polyhedral epsilon of the chosen grasps")
+    plan.add_argument("--seed", type=int, default=0)
+    plan.add_argument("--format", choices=["table", "json"], default="table")
+    plan.set_defaults(run=_plan_command)
+
+    show = commands.add_parser("show", help="a grasp on its mesh as an interactive 3-D page and/or a picture")
+    show.add_argument("mesh", help="mesh file, 'bunny' or a built-in shape (as for plan)")
+    show.add_argument("--grasp", required=True, help="JSON grasp file (the output of plan --format json works)")
+    show.add_argument("--index", type=int, default=1, help="which grasp of the file (1 = first, the best of a plan)")
+    show.add_argument("--out", help="write the interactive page here (self-contained HTML)")
+    show.add_argument("--png", help="write a static picture here")
+    show.add_argument("--cone", choices=["paper", "single"], default="paper", help="ellipsoid cone model drawn")
+    show.add_argument("--sides", type=int, default=6, help="pyramid sides of the polyhedral GWS")
+    show.set_defaults(run=_show_command)
 
     bench = commands.add_parser("bench", help="throughput, latency, start-up and memory against the polyhedral baseline")
     bench.add_argument("--json", action="store_true", help="print the figures as one JSON object")

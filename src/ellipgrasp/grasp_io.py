@@ -4,6 +4,8 @@ A file holds either one grasp object or ``{"defaults": {...}, "grasps": [...]}``
 has ``points`` and ``normals`` (lists of m [x, y, z] or [x, y] rows) and may set ``name``,
 ``friction``, ``max_force``, ``min_force``, ``torque_scale``, ``center`` and ``tangents``; keys it
 leaves out come from ``defaults`` and then from :class:`~ellipgrasp.Grasp`'s own defaults.
+The result keys that ``ellipgrasp plan --format json`` writes (``force_closure``, ``quality``,
+``polyhedral_epsilon``) are read and ignored, so a plan's output is itself a grasp file.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from typing import Any
 from .grasp import Grasp
 
 GRASP_KEYS = ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "tangents")
+#: Result keys that ``ellipgrasp plan --format json`` writes beside a grasp; read and ignored.
+RESULT_KEYS = ("force_closure", "quality", "polyhedral_epsilon")
 
 
 def grasps_from_data(data: Any, source: str = "grasps") -> list[tuple[str, Grasp]]:
@@ -38,10 +42,10 @@ def grasps_from_data(data: Any, source: str = "grasps") -> list[tuple[str, Grasp
         if not isinstance(item, dict):
             raise ValueError(f"{source}: grasp {index} must be an object; got {type(item).__name__}.")
         name = str(item.get("name", f"grasp {index}"))
-        unknown = sorted(set(item) - set(GRASP_KEYS) - {"name"})
+        unknown = sorted(set(item) - set(GRASP_KEYS) - set(RESULT_KEYS) - {"name"})
         if unknown:
             raise ValueError(f"{source}: {name}: unknown key {unknown[0]!r}; expected some of {', '.join(GRASP_KEYS)}, name.")
-        values = {**defaults, **{k: v for k, v in item.items() if k != "name"}}
+        values = {**defaults, **{k: v for k, v in item.items() if k != "name" and k not in RESULT_KEYS}}
         for key in ("points", "normals"):
             if key not in values:
                 raise ValueError(f"{source}: {name}: missing key {key!r}.")

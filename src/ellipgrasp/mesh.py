@@ -29,6 +29,8 @@ class MeshObject:
     torque_scale : float, 1 / (largest distance from ``center`` to a vertex).
     watertight : bool, whether ``center`` is the true centre of mass.
     name : str
+    units : str, the length unit guessed from the size (:func:`guess_units`).
+    notes : tuple of str, what the checks found and did (winding fixed, not watertight, ...).
     """
 
     mesh: trimesh.Trimesh
@@ -36,22 +38,71 @@ class MeshObject:
     torque_scale: float
     watertight: bool
     name: str = "mesh"
+    units: str = "unknown"
+    notes: tuple = ()
+
+    def describe(self) -> str:
+        """One paragraph for people: faces, size and guessed units, watertightness, the checks."""
+        extent = float(np.max(self.mesh.extents))
+        lines = [f"{self.name}: {len(self.mesh.faces)} faces, largest extent {extent:.4g} (units guessed: "
+                 f"{self.units}), {'watertight' if self.watertight else 'not watertight'}, reference point "
+                 f"{'centre of mass' if self.watertight else 'centroid of the convex hull'} "
+                 f"[{', '.join(f'{x:.4g}' for x in self.center)}], torque scale {self.torque_scale:.4g}."]
+        return " ".join(lines + list(self.notes))
+
+
+#: (unit, largest extent above which a mesh is taken to be in it): an object a hand grasps spans
+#: about 1 cm to 1 m, so a largest extent up to 3 reads as metres, up to 3000 as millimetres.
+UNIT_RANGES = (("metres", 0.0), ("millimetres", 3.0), ("unknown (over 3,000: neither metres nor millimetres)", 3000.0))
+
+
+def guess_units(extent: float) -> str:
+    """The length unit a mesh with this largest extent is most likely in (see UNIT_RANGES)."""
+    unit = UNIT_RANGES[0][0]
+    for name, above in UNIT_RANGES:
+        if extent > above:
+            unit = name
+    return unit
 
 
 def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
-    """Wrap a trimesh mesh with its reference point and torque scale."""
+    """Check a trimesh mesh and wrap it with its reference point and torque scale.
+
+    Checks: finite vertices and at least one face with area; degenerate (zero-area) faces removed;
+    a watertight mesh wound inside out (negative volume) is inverted so that face normals point
+    outwards (contact normals are their opposites); units guessed from the size. A mesh that is not
+    watertight has no centre of mass, so the centroid of its convex hull is used, with a warning.
+    """
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise ValueError("mesh must be a trimesh.Trimesh with at least one face.")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise ValueError(f"mesh {name} must have finite vertex coordinates; it has NaN or infinite ones.")
+    notes = []
+    areas = mesh.area_faces
+    if np.any(areas <= 1e-14 * max(float(areas.max()), 1e-300)):
+        mesh = mesh.copy()
+        keep = areas > 1e-14 * float(areas.max())
+        notes.append(f"Removed {int((~keep).sum())} zero-area faces.")
+        mesh.update_faces(keep)
+        mesh.remove_unreferenced_vertices()
+    if len(mesh.faces) == 0 or float(mesh.area) <= 0.0:
+        raise ValueError(f"mesh {name} must have faces with area; all its faces are degenerate.")
     watertight = bool(mesh.is_watertight)
+    if watertight and mesh.volume < 0.0:
+        mesh = mesh.copy()
+        mesh.invert()
+        notes.append("The faces were wound inside out (negative volume); inverted so normals point outwards.")
     if watertight:
         center = np.asarray(mesh.center_mass, dtype=np.float64)
     else:
         warnings.warn(f"{name} is not watertight: using the centroid of its convex hull as the reference point.", stacklevel=2)
+        notes.append("Not watertight: the reference point is the centroid of the convex hull, not the centre of mass.")
         center = np.asarray(mesh.convex_hull.centroid, dtype=np.float64)
     radius = float(np.max(np.linalg.norm(mesh.vertices - center, axis=1)))
     if not np.isfinite(radius) or radius <= 0.0:
         raise ValueError(f"mesh {name} must have vertices away from its centre; got a degenerate mesh.")
-    return MeshObject(mesh, center, 1.0 / radius, watertight, name)
+    units = guess_units(float(np.max(mesh.extents)))
+    return MeshObject(mesh, center, 1.0 / radius, watertight, name, units, tuple(notes))
 
 
 def load_mesh(path: str | os.PathLike) -> MeshObject:
@@ -133,10 +184,36 @@ def bunny_path() -> str:
 def bunny_object() -> MeshObject:
     """The Stanford bunny of the paper's 3-D study (from the ``paper`` extra)."""
     obj = load_mesh(bunny_path())
-    return MeshObject(obj.mesh, obj.center, obj.torque_scale, obj.watertight, "Stanford bunny (pybullet_data/bunny.obj)")
+    return MeshObject(obj.mesh, obj.center, obj.torque_scale, obj.watertight, "Stanford bunny (pybullet_data/bunny.obj)",
+                      obj.units, obj.notes)
 
 
 def demo_object() -> MeshObject:
     """The built-in default shape: a capsule from ``trimesh.creation`` (no downloaded files)."""
     mesh = trimesh.creation.capsule(height=0.1, radius=0.04, count=[16, 16])
     return mesh_object(mesh, "capsule (trimesh.creation, r=0.04, h=0.1)")
+
+
+#: Built-in shapes from ``trimesh.creation`` (sizes in metres, about a hand's object).
+SHAPES = {
+    "box": lambda: trimesh.creation.box(extents=(0.06, 0.04, 0.1)),
+    "capsule": lambda: trimesh.creation.capsule(height=0.1, radius=0.04, count=[16, 16]),
+    "cylinder": lambda: trimesh.creation.cylinder(radius=0.035, height=0.12, sections=32),
+    "icosphere": lambda: trimesh.creation.icosphere(subdivisions=3, radius=0.05),
+    "cone": lambda: trimesh.creation.cone(radius=0.05, height=0.1, sections=32),
+    "torus": lambda: trimesh.creation.torus(major_radius=0.05, minor_radius=0.02),
+}
+
+
+def resolve_object(spec: str) -> MeshObject:
+    """A mesh file path, ``"bunny"`` (the paper extra's Stanford bunny) or a built-in shape name
+    (:data:`SHAPES`)."""
+    spec = os.fspath(spec)
+    if os.path.isfile(spec):
+        return load_mesh(spec)
+    if spec == "bunny":
+        return bunny_object()
+    if spec in SHAPES:
+        return mesh_object(SHAPES[spec](), f"{spec} (trimesh.creation)")
+    raise ValueError(f"mesh must be a mesh file, 'bunny' or one of {', '.join(SHAPES)}; got {spec!r}, "
+                     "which is none of them.")

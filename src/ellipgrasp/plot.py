@@ -175,3 +175,53 @@ def quality_scatter_figure(ellipsoid_quality: np.ndarray, polyhedral_quality: np
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return fig
+
+
+def _surface(ax, surface, color: str, alpha: float, edge: bool = False) -> None:
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    if surface is None:
+        return
+    vertices, faces = surface
+    ax.add_collection3d(Poly3DCollection(vertices[faces], facecolor=color, alpha=alpha,
+                                         edgecolor=color if edge else "none", linewidths=0.1))
+
+
+def _equal_limits(ax, points: np.ndarray) -> None:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    mid, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) or 1.0
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+
+
+def grasp_figure(scene):
+    """Static picture of a :class:`~ellipgrasp.scene.GraspScene` (from :func:`ellipgrasp.scene.grasp_scene`):
+    the object with contacts, friction cones (blue) and cone-model ellipsoids (red), and the GWS
+    projections into force and torque space (polyhedral translucent blue, ellipsoid red)."""
+    fig = _figure(15.0, 5.4)
+    ax = fig.add_subplot(1, 3, 1, projection="3d")
+    _surface(ax, scene.mesh, "lightgray", 0.55)
+    for cone in scene.cones:
+        _surface(ax, cone, "tab:blue", 0.5, edge=True)
+    for items in scene.ellipsoids:
+        for ell in items:
+            _surface(ax, ell, "tab:red", 0.25)
+    ax.scatter(*scene.points.T, color="black", s=25, depthshade=False)
+    every = np.vstack([scene.mesh[0]] + [c[0] for c in scene.cones])
+    _equal_limits(ax, every)
+    ax.set_title("object, contacts, friction cones, ellipsoids", fontsize=9)
+    for col, (space, name, labels) in enumerate(((scene.force_space, "force space [N]", ("f_x", "f_y", "f_z")),
+                                                 (scene.torque_space, "torque space [N, scaled]", ("t_x", "t_y", "t_z")))):
+        ax = fig.add_subplot(1, 3, col + 2, projection="3d")
+        _surface(ax, space["polyhedral"], "tab:blue", 0.15, edge=True)
+        _surface(ax, space["ellipsoid"], "tab:red", 0.8)
+        ax.scatter([0], [0], [0], color="black", s=30, depthshade=False)
+        shown = [s[0] for s in (space["polyhedral"], space["ellipsoid"]) if s is not None] + [np.zeros((1, 3))]
+        _equal_limits(ax, np.vstack(shown))
+        ax.set_xlabel(labels[0])
+        ax.set_ylabel(labels[1])
+        ax.set_zlabel(labels[2])
+        ax.set_title(f"GWS in {name}: polyhedral blue, ellipsoid red", fontsize=9)
+    fig.suptitle(scene.title, fontsize=10)
+    return fig

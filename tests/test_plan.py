@@ -1,0 +1,96 @@
+"""Grasp planning on meshes: results are real grasps of the mesh, scored as evaluate() scores them,
+and as good as a known symmetric optimum on a sphere."""
+
+import json
+
+import numpy as np
+import pytest
+
+from ellipgrasp import Grasp, evaluate
+from ellipgrasp.cli import main
+from ellipgrasp.mesh import resolve_object
+from ellipgrasp.plan import antipodal_partners, plan_grasps, SurfaceCloud
+
+
+def test_planned_grasps_are_on_the_sphere_distinct_and_scored_like_evaluate():
+    obj = resolve_object("icosphere")  # radius 0.05 at the origin
+    result = plan_grasps(obj, fingers=4, top=4, time_budget=0.4, seed=1, sides=4)
+    assert len(result.grasps) == 4 and result.evaluated > 1000
+    qualities = [p.quality for p in result.grasps]
+    assert qualities == sorted(qualities, reverse=True) and all(p.force_closure for p in result.grasps)
+    min_distance = result.settings["min_distance"]
+    for planned in result.grasps:
+        g = planned.grasp
+        radius = np.linalg.norm(g.points - obj.center, axis=1)
+        assert np.all((radius > 0.0495) & (radius <= 0.05 + 1e-12))  # on the faces of the icosphere
+        assert np.all(np.sum(g.normals * (obj.center - g.points), axis=1) > 0.99 * radius)  # inward
+        gaps = np.linalg.norm(g.points[:, None] - g.points[None], axis=-1) + np.eye(4)
+        assert gaps.min() >= min_distance
+        again = evaluate(g)
+        assert bool(again.force_closure) and float(again.quality) == pytest.approx(planned.quality, rel=1e-9)
+        assert planned.polyhedral_epsilon == pytest.approx(float(evaluate(g, "polyhedral", sides=4).quality), rel=1e-9)
+    # no two returned grasps are near copies: some contact moved farther than min_distance
+    for a in range(4):
+        for b in range(a):
+            pa, pb = result.grasps[a].grasp.points, result.grasps[b].grasp.points
+            near = np.linalg.norm(pa[:, None] - pb[None], axis=-1).min(axis=1)
+            assert near.max() > min_distance
+
+
+def test_planner_reaches_the_tetrahedral_grasp_of_a_sphere():
+    """Four fingers on a sphere: the regular tetrahedron (radial normals) is the symmetric optimum;
+    the planner's best must come within 5 % of its d_min."""
+    obj = resolve_object("icosphere")
+    t = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3.0)
+    tetra = Grasp(obj.center + 0.05 * t, -t, 0.5, 5.0, torque_scale=obj.torque_scale, center=obj.center)
+    reference = float(evaluate(tetra).quality)
+    best = plan_grasps(obj, fingers=4, top=1, time_budget=0.5, seed=2, check=False).grasps[0].quality
+    assert 0.95 * reference <= best <= 1.01 * reference
+
+
+def test_antipodal_partners_lie_in_both_cones():
+    obj = resolve_object("box")
+    rng = np.random.default_rng(0)
+    cloud = SurfaceCloud(obj, 2000, rng)
+    pairs = antipodal_partners(cloud, 0.3, 20000, rng)
+    assert len(pairs) > 20
+    d = cloud.points[pairs[:, 1]] - cloud.points[pairs[:, 0]]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    limit = 1.0 / np.sqrt(1.0 + 0.3**2)
+    assert np.all(np.sum(d * cloud.normals[pairs[:, 0]], axis=1) >= limit - 1e-12)
+    assert np.all(np.sum(-d * cloud.normals[pairs[:, 1]], axis=1) >= limit - 1e-12)
+
+
+@pytest.mark.parametrize("kwargs, message", [({"fingers": 1}, "fingers"), ({"time_budget": 0.0}, "time_budget"),
+                                             ({"friction": -0.1}, "friction"), ({"max_force": np.nan}, "max_force"),
+                                             ({"min_distance": -1.0}, "min_distance")])
+def test_bad_plan_arguments_name_themselves(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        plan_grasps(resolve_object("box"), **kwargs)
+
+
+def test_plan_cli_json_is_a_grasp_file(tmp_path, capsys):
+    assert main(["plan", "box", "--fingers", "3", "--top", "2", "--time-budget", "0.2", "--sides", "4",
+                 "--format", "json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["units"] == "metres" and len(out["grasps"]) == 2
+    for item in out["grasps"]:
+        assert set(item) >= {"points", "normals", "force_closure", "quality", "polyhedral_epsilon"}
+        assert np.shape(item["points"]) == (3, 3)
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(out))
+    assert main(["evaluate", str(path), "--format", "json"]) == 0  # the result keys are ignored
+    again = json.loads(capsys.readouterr().out)["grasps"]
+    assert [g["quality"] for g in again] == pytest.approx([g["quality"] for g in out["grasps"]], rel=1e-9)
+
+
+def test_plan_cli_table_and_bad_mesh(tmp_path, capsys):
+    assert main(["plan", "capsule", "--top", "1", "--time-budget", "0.2", "--no-check"]) == 0
+    text = capsys.readouterr().out
+    assert "units guessed: metres" in text and "grasp 1:" in text
+    bad = tmp_path / "broken.stl"
+    bad.write_text("not a mesh")
+    assert main(["plan", str(bad)]) == 2
+    assert "mesh must be a readable mesh file" in capsys.readouterr().err
+    assert main(["plan", "teapot"]) == 2
+    assert "mesh must be a mesh file, 'bunny' or one of" in capsys.readouterr().err
