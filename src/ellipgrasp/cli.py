@@ -104,14 +104,16 @@ def _plan_command(args: argparse.Namespace) -> int:
                          max_force=args.max_force, cone=args.cone, seed=args.seed, check=not args.no_check,
                          sides=args.sides)
     search = {"seconds": result.seconds, "grasps_scored": result.evaluated, "rounds": result.rounds,
-              "check_seconds": result.check_seconds}
+              "restarts": result.settings["restarts"], "check_seconds": result.check_seconds,
+              "kernel_load_seconds": result.settings["kernel_load_seconds"]}
     if args.format == "json":
         out = {"mesh": obj.name, "units": obj.units, "settings": result.settings, "search": search,
                "grasps": [p.to_dict() for p in result.grasps]}
         print(json.dumps(out, indent=2))
         return 0
     print(obj.describe())
-    print(f"searched {result.seconds:.3f} s: {result.evaluated:,} grasps scored in {result.rounds} refinement rounds"
+    print(f"searched {result.seconds:.3f} s (after {search['kernel_load_seconds']:.2f} s loading the compiled kernels): "
+          f"{result.evaluated:,} grasps scored in {result.rounds} refinement rounds"
           + ("" if args.no_check else f"; polyhedral check {result.check_seconds:.2f} s"))
     rows = [[rank + 1, p.force_closure, p.quality, "-" if p.polyhedral_epsilon is None else p.polyhedral_epsilon]
             for rank, p in enumerate(result.grasps)]

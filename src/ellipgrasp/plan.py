@@ -3,8 +3,9 @@ refinement that moves contacts over the surface to raise d_min, within a time bu
 
 The surface is represented by a cloud of area-weighted points with interpolated inward normals
 (:func:`ellipgrasp.sampling.surface_contacts`) in a k-d tree; a grasp is m
-indices into the cloud. Candidates are random m-tuples and antipodal-style tuples (pairs whose
-normals oppose within the friction cone). Refinement is a population search: the best distinct
+indices into the cloud. Candidates are random m-tuples, antipodal-style tuples (pairs whose
+normals oppose within the friction cone) and balanced tuples (the last contact's normal wrench
+nearly cancels the others'). Refinement is a population search: the best distinct
 grasps each spawn children that move one or two contacts by random steps of many sizes (snapped to
 the cloud), scored in one batch per round by ``evaluate_ellipsoid(early_rejection=True)``, so a
 non-force-closure grasp climbs by its rejection margin and a force-closure one by its d_min.
@@ -61,11 +62,16 @@ class PlanResult:
 
 
 class SurfaceCloud:
-    """Surface points (N, 3), inward normals (N, 3) and a k-d tree of the points (``tree``)."""
+    """Surface points (N, 3), inward normals (N, 3), a k-d tree of the points (``tree``), each
+    point's unit normal wrench ``[n, torque_scale (p - center) x n]`` (N, 6) and a k-d tree of those
+    (``wrench_tree``)."""
 
     def __init__(self, obj: MeshObject, size: int, rng: np.random.Generator):
         self.points, self.normals = surface_contacts(obj, size, rng)
         self.tree = cKDTree(self.points)
+        arm = self.points - obj.center
+        self.wrenches = np.concatenate([self.normals, obj.torque_scale * np.cross(arm, self.normals)], axis=1)
+        self.wrench_tree = cKDTree(self.wrenches)
 
     def __len__(self) -> int:
         return len(self.points)
@@ -91,15 +97,28 @@ def antipodal_partners(cloud: SurfaceCloud, friction: float, trials: int, rng: n
 
 
 def _initial(cloud: SurfaceCloud, pairs: np.ndarray, fingers: int, count: int, rng: np.random.Generator) -> np.ndarray:
-    """(count, fingers) index tuples: half random, half built from antipodal pairs (when the cloud
-    has at least 8 of them)."""
+    """(count, fingers) index tuples, a third each: random; built from antipodal pairs (when the
+    cloud has at least 8); and balanced, whose last contact is the cloud point with the unit normal
+    wrench nearest minus the sum of the others' (normal forces that nearly cancel, in force and in
+    torque, put the origin near the centre of the GWS ellipsoids)."""
     tuples = rng.integers(0, len(cloud), size=(count, fingers))
+    third = count // 3
     if len(pairs) >= 8:
-        half = count // 2
         need = fingers // 2
-        chosen = pairs[rng.integers(0, len(pairs), size=(half, need))].reshape(half, 2 * need)
-        tuples[:half, :2 * need] = chosen
+        chosen = pairs[rng.integers(0, len(pairs), size=(2 * third, need))].reshape(2 * third, 2 * need)
+        tuples[third:3 * third, :2 * need] = chosen
+    tuples[2 * third:3 * third] = _balance(cloud, tuples[2 * third:3 * third], np.full(third, fingers - 1))
     return tuples
+
+
+def _balance(cloud: SurfaceCloud, tuples: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """Copies of ``tuples`` (B, m) whose contact ``which`` (B,) is replaced by the cloud point with
+    the unit normal wrench nearest minus the sum of the other contacts' (a k-d tree query)."""
+    out = tuples.copy()
+    rows = np.arange(len(out))
+    others = cloud.wrenches[out].sum(axis=1) - cloud.wrenches[out[rows, which]]
+    out[rows, which] = cloud.wrench_tree.query(-others)[1]
+    return out
 
 
 class _Scorer:
@@ -144,10 +163,12 @@ def _distinct(tuples: np.ndarray, score: np.ndarray, keep: int) -> np.ndarray:
 
 
 def _mutate(parents: np.ndarray, cloud: SurfaceCloud, children: int, extent: float,
-            rng: np.random.Generator) -> np.ndarray:
+            rng: np.random.Generator, teleport: float = 0.1, balance: float = 0.4) -> np.ndarray:
     """(P * children, m) tuples: each child moves one contact (a third of them two) by a random
     step of 0.5 % to 20 % of ``extent`` (log-uniform) in space, snapped to the nearest cloud point,
-    so that both small polishing steps and jumps across the object happen every round."""
+    or (a ``teleport`` share of the moves) to anywhere on the cloud, so that small polishing steps
+    and jumps across the object both happen every round; a ``balance`` share of the children then
+    has one contact moved to where its normal wrench cancels the others' (:func:`_balance`)."""
     kids = np.repeat(parents, children, axis=0)
     B, m = kids.shape
     rows = np.arange(B)
@@ -156,7 +177,11 @@ def _mutate(parents: np.ndarray, cloud: SurfaceCloud, children: int, extent: flo
         which = rng.integers(0, m, size=len(chosen))
         sigma = extent * 10.0 ** rng.uniform(-2.3, -0.7, size=(len(chosen), 1))
         target = cloud.points[kids[chosen, which]] + sigma * rng.normal(size=(len(chosen), 3))
-        kids[chosen, which] = cloud.tree.query(target)[1]
+        moved = cloud.tree.query(target)[1]
+        jump = rng.random(len(chosen)) < teleport
+        kids[chosen, which] = np.where(jump, rng.integers(0, len(cloud), size=len(chosen)), moved)
+    rebalance = rows[rng.random(B) < balance]  # move a contact to where it balances the others
+    kids[rebalance] = _balance(cloud, kids[rebalance], rng.integers(0, m, size=len(rebalance)))
     return kids
 
 
@@ -179,6 +204,61 @@ def _niches(points: np.ndarray, keep: int, radius: float) -> list[int]:
     return picked
 
 
+def _load_kernels(fingers: int, cones: list) -> None:
+    """Run the early-rejection kernels once on small and parallel-sized batches (a fresh process
+    loads them from numba's cache, 0.3-0.5 s, or compiles them), so the search budget is search."""
+    rng = np.random.default_rng(0)
+    for size in (1, 512):
+        p = rng.normal(size=(size, fingers, 3))
+        p /= np.linalg.norm(p, axis=-1, keepdims=True)
+        g = Grasp(p, -p, 0.5, 1.0)
+        for model in cones:
+            evaluate_ellipsoid(g, model, early_rejection=True)
+
+
+class _Search:
+    """The population search of :func:`plan_grasps` (one instance per plan, counting rounds and
+    restarts over its runs)."""
+
+    def __init__(self, cloud, pairs, fingers, extent, rng, population, children, fresh, niche):
+        self.cloud, self.pairs, self.fingers, self.extent, self.rng = cloud, pairs, fingers, extent, rng
+        self.population, self.children, self.fresh, self.niche = population, children, fresh, niche
+        self.rounds = self.restarts = 0
+
+    def run(self, score, tuples, values, deadline, patience, candidates, hall_size):
+        """Rounds until ``deadline`` (perf_counter seconds); after ``patience`` rounds without a
+        0.1 % gain (None: never) the population's best go to a hall and it restarts from
+        ``candidates`` new ones. Returns every kept tuple (hall and population) with its score."""
+        hall_tuples, hall_values = tuples[:0], values[:0]
+        last, stale, record = 0.0, 0, -np.inf
+        while True:
+            now = time.perf_counter()
+            if now + 1.5 * last > deadline:  # the next round would end past the deadline
+                break
+            if patience is not None and stale >= patience:  # stuck in one basin: keep its best, start anew
+                keep = _distinct(tuples, values, hall_size)
+                hall_tuples = np.concatenate([hall_tuples, tuples[keep]])
+                hall_values = np.concatenate([hall_values, values[keep]])
+                tuples = _initial(self.cloud, self.pairs, self.fingers, candidates, self.rng)
+                values, _ = score(tuples)
+                stale, record = 0, -np.inf
+                self.restarts += 1
+            best = _distinct(tuples, values, 4 * self.population)
+            best = best[np.isfinite(values[best])]
+            keep = np.array(_niches(self.cloud.points[tuples[best]], self.population, self.niche), dtype=np.intp)
+            tuples, values = tuples[best[keep]], values[best[keep]]
+            fresh = _initial(self.cloud, self.pairs, self.fingers, self.fresh, self.rng)  # keep exploring
+            kids = np.concatenate([_mutate(tuples, self.cloud, self.children, self.extent, self.rng), fresh])
+            kid_values, _ = score(kids)
+            tuples, values = np.concatenate([tuples, kids]), np.concatenate([values, kid_values])
+            self.rounds += 1
+            top_value = float(np.max(values)) if len(values) else -np.inf
+            stale = 0 if top_value > record + 1e-3 * abs(record) else stale + 1
+            record = max(record, top_value)
+            last = time.perf_counter() - now
+        return np.concatenate([hall_tuples, tuples]), np.concatenate([hall_values, values])
+
+
 def plan_grasps(
     obj: MeshObject,
     fingers: int = 4,
@@ -189,11 +269,13 @@ def plan_grasps(
     cone="paper",
     seed: int | None = 0,
     cloud_size: int = 12000,
-    candidates: int = 12000,
+    candidates: int = 6000,
     population: int = 48,
     children: int = 24,
     fresh_candidates: int = 128,
     patience: int = 40,
+    screen: str | None = None,
+    screen_share: float = 0.7,
     min_distance: float | None = None,
     check: bool = True,
     sides: int = 6,
@@ -204,16 +286,22 @@ def plan_grasps(
     ----------
     obj : MeshObject (see :func:`ellipgrasp.mesh.load_mesh`).
     fingers : contacts per grasp (m >= 2).
-    top : how many grasps to return, best first, force closure first; two returned grasps differ by
-        at least one contact farther than ``min_distance`` from all of the other's.
+    top : how many grasps to return (at most), best first, force closure first; two returned grasps
+        differ by at least one contact farther than ``min_distance`` from all of the other's.
     time_budget : seconds for sampling, scoring and refinement (the polyhedral check is extra).
     friction, max_force : the contacts' friction coefficient and max normal force [N].
     cone : the ellipsoid cone model scored with (``"paper"`` by default).
-    cloud_size : surface points the contacts move over; candidates : the first batch of random and
-        antipodal-style grasps; population, children, fresh_candidates : the refinement's parents per
-        round (no two near copies), children per parent and new random candidates per round;
+    cloud_size : surface points the contacts move over; candidates : the first batch of random,
+        antipodal-style and balanced grasps; population, children, fresh_candidates : the
+        refinement's parents per round (no two near copies), children per parent and new candidates
+        per round;
         patience : rounds without a 0.1 % gain after which the population's best are kept aside and
         the search restarts from new candidates (long budgets explore many basins).
+    screen, screen_share : optionally, the first ``screen_share`` of the budget scores with a
+        cheaper cone model (``"single"``: 16 times fewer combinations at 4 contacts); then the best
+        screened grasps are scored and refined with ``cone``, without restarts. Off by default: on
+        the bunny it made 0.5-s searches steadier, but it misses the basins the one-ellipsoid model
+        rates low, and on the torus, box and cone it found worse grasps (benchmarks/plan_budget.py).
     min_distance : smallest distance between two contacts of a grasp (fingertips need room),
         length units; default 5 % of the largest extent of the mesh.
     check : also compute the polyhedral (qhull) epsilon of the returned grasps, with ``sides``.
@@ -222,10 +310,17 @@ def plan_grasps(
     -------
     PlanResult.
     """
-    start = time.perf_counter()
+    screen_name = screen
     fingers = require_positive_int(fingers, "fingers", minimum=2)
     top = require_positive_int(top, "top")
     cloud_size = require_positive_int(cloud_size, "cloud_size", minimum=fingers + 1)
+    candidates = require_positive_int(candidates, "candidates", minimum=3)
+    population = require_positive_int(population, "population")
+    children = require_positive_int(children, "children")
+    fresh_candidates = require_positive_int(fresh_candidates, "fresh_candidates", minimum=3)
+    patience = require_positive_int(patience, "patience")
+    if not 0.0 < screen_share <= 1.0:
+        raise ValueError(f"screen_share must be in (0, 1]; got {screen_share!r}.")
     if not np.isfinite(time_budget) or not time_budget > 0.0:
         raise ValueError(f"time_budget must be a positive number of seconds; got {time_budget!r}.")
     if not np.isfinite(friction) or not friction > 0.0:
@@ -236,46 +331,33 @@ def plan_grasps(
     min_distance = 0.05 * extent if min_distance is None else float(min_distance)
     if not min_distance >= 0.0:
         raise ValueError(f"min_distance must be >= 0; got {min_distance!r}.")
+    warm = time.perf_counter()
+    _load_kernels(fingers, [c for c in (cone, screen) if c is not None])
+    start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
     rng = np.random.default_rng(seed)
     cloud = SurfaceCloud(obj, cloud_size, rng)
     pairs = antipodal_partners(cloud, friction, 100_000, rng)
     score = _Scorer(obj, cloud, friction, max_force, cone, min_distance)
+    # optional screening, e.g. by the one-ellipsoid model: 5.6 times faster on bunny candidates, its
+    # d_min correlated 0.95 with the paper model's, but it rates some of the best basins low
+    screen = _Scorer(obj, cloud, friction, max_force, screen, min_distance) if screen is not None else score
+    search = _Search(cloud, pairs, fingers, extent, rng, population, children, fresh_candidates, min_distance)
 
     tuples = _initial(cloud, pairs, fingers, candidates, rng)
-    values, _ = score(tuples)
-    hall_tuples, hall_values = tuples[:0], values[:0]  # the best of populations already restarted
-    rounds, restarts, last, stale, record = 0, 0, 0.0, 0, -np.inf
-    niche = min_distance  # parents differ by a contact moved at least this far
-    while True:
-        now = time.perf_counter()
-        if now - start + 1.5 * last > time_budget:  # the next round would end past the budget
-            break
-        if stale >= patience:  # stuck in one basin: keep its best, start again from new candidates
-            keep = _distinct(tuples, values, top * 4)
-            hall_tuples, hall_values = np.concatenate([hall_tuples, tuples[keep]]), np.concatenate([hall_values, values[keep]])
-            tuples = _initial(cloud, pairs, fingers, candidates, rng)
-            values, _ = score(tuples)
-            stale, record = 0, -np.inf
-            restarts += 1
-        best = _distinct(tuples, values, 4 * population)
-        best = best[np.isfinite(values[best])]
-        keep = np.array(_niches(cloud.points[tuples[best]], population, niche), dtype=np.intp)
-        tuples, values = tuples[best[keep]], values[best[keep]]
-        fresh = _initial(cloud, pairs, fingers, fresh_candidates, rng)  # keep exploring
-        kids = np.concatenate([_mutate(tuples, cloud, children, extent, rng), fresh])
-        kid_values, _ = score(kids)
-        tuples, values = np.concatenate([tuples, kids]), np.concatenate([values, kid_values])
-        rounds += 1
-        top_value = float(np.max(values))
-        stale = 0 if top_value > record + 1e-3 * abs(record) else stale + 1
-        record = max(record, top_value)
-        last = time.perf_counter() - now
-    tuples, values = np.concatenate([hall_tuples, tuples]), np.concatenate([hall_values, values])
+    values, _ = screen(tuples)
+    screen_end = start + (screen_share if screen is not score else 1.0) * time_budget
+    tuples, values = search.run(screen, tuples, values, screen_end, patience, candidates, 4 * top)
+    if screen is not score:  # the best screened grasps, scored and refined by the chosen model
+        keep = _distinct(tuples, values, 8 * population)
+        tuples = tuples[keep]
+        values, _ = score(tuples)
+        tuples, values = search.run(score, tuples, values, start + time_budget, None, candidates, 4 * top)
     order = _distinct(tuples, values, len(tuples))
     order = order[np.isfinite(values[order])][:200]
     picked = [int(order[i]) for i in _niches(cloud.points[tuples[order]], top, min_distance)]
     chosen = [score.grasps(tuples[i]) for i in picked]
     final = evaluate_ellipsoid(score.grasps(tuples[picked]), cone) if picked else None
+    rounds, restarts = search.rounds, search.restarts
     seconds = time.perf_counter() - start
     epsilons = [None] * len(picked)
     check_start = time.perf_counter()
@@ -290,7 +372,10 @@ def plan_grasps(
                 "max_force": float(max_force), "cone": cone if isinstance(cone, str) else "custom",
                 "seed": seed, "min_distance": min_distance, "cloud_size": cloud_size, "sides": sides}
     settings["restarts"] = restarts
-    return PlanResult(planned, score.count, rounds, seconds, check_seconds, settings)
+    settings["kernel_load_seconds"] = start - warm
+    settings["screen"] = screen_name
+    scored = score.count + (screen.count if screen is not score else 0)
+    return PlanResult(planned, scored, rounds, seconds, check_seconds, settings)
 
 
 __all__ = ["PlanResult", "PlannedGrasp", "SurfaceCloud", "antipodal_partners", "plan_grasps"]

@@ -41,10 +41,10 @@ def scene_figure(scene: GraspScene):
                                text=[str(i + 1) for i in range(len(scene.points))], marker={"size": 5, "color": "black"},
                                name="contacts"), row=1, col=1)
     for i, cone in enumerate(scene.cones):
-        fig.add_trace(_mesh_trace(go, cone, "royalblue", 0.25, "friction cones", legend=i == 0), row=1, col=1)
+        fig.add_trace(_mesh_trace(go, cone, "royalblue", 0.5, "friction cones", legend=i == 0), row=1, col=1)
     for i, items in enumerate(scene.ellipsoids):
         for k, ell in enumerate(items):
-            fig.add_trace(_mesh_trace(go, ell, "crimson", 0.35, "cone-model ellipsoids", legend=i == 0 and k == 0),
+            fig.add_trace(_mesh_trace(go, ell, "crimson", 0.2, "cone-model ellipsoids", legend=i == 0 and k == 0),
                           row=1, col=1)
     for col, space in ((2, scene.force_space), (3, scene.torque_space)):
         if space["polyhedral"] is not None:
