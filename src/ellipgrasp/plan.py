@@ -117,7 +117,7 @@ def _balance(cloud: SurfaceCloud, tuples: np.ndarray, which: np.ndarray) -> np.n
     out = tuples.copy()
     rows = np.arange(len(out))
     others = cloud.wrenches[out].sum(axis=1) - cloud.wrenches[out[rows, which]]
-    out[rows, which] = cloud.wrench_tree.query(-others)[1]
+    out[rows, which] = cloud.wrench_tree.query(-others, eps=0.5)[1]  # approximate nearest: a heuristic move
     return out
 
 
@@ -190,8 +190,8 @@ def _niches(points: np.ndarray, keep: int, radius: float) -> list[int]:
     every contact lies within ``radius`` of a contact of an earlier pick (a near copy); at most
     ``keep`` indices."""
     N, m = points.shape[:2]
-    gaps = cdist(points.reshape(N * m, 3), points.reshape(N * m, 3)).reshape(N, m, N, m)
-    copy = np.all(gaps.min(axis=3) <= radius, axis=1)  # copy[j, i]: every contact of j near one of i's
+    near = (cdist(points.reshape(N * m, 3), points.reshape(N * m, 3)) <= radius).reshape(N, m, N, m)
+    copy = near.any(axis=3).all(axis=1)  # copy[j, i]: every contact of j near one of i's
     blocked = np.zeros(len(points), dtype=bool)
     picked: list[int] = []
     for i in range(len(points)):
