@@ -77,3 +77,14 @@ def test_module_entry_and_demo_run():
     assert result.returncode == 0, result.stderr
     assert "ellipsoid" in result.stdout and "polyhedral" in result.stdout
     assert "3 contacts:" in result.stdout and "4 contacts:" in result.stdout and "faster" in result.stdout
+
+
+def test_evaluate_refine_flag_gives_the_refined_quality(capsys):
+    from ellipgrasp import evaluate
+    from ellipgrasp.grasp_io import read_grasps
+
+    assert main(["evaluate", str(EXAMPLE), "--refine", "--format", "json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["options"]["refine"] is True
+    for item, (_, grasp) in zip(out["grasps"], read_grasps(EXAMPLE)):
+        assert item["quality"] == pytest.approx(float(evaluate(grasp, refine=True).quality), rel=1e-12)

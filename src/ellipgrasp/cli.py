@@ -23,6 +23,8 @@ def _evaluate_command(args: argparse.Namespace) -> int:
     options = {}
     if args.method == "ellipsoid":
         options.update(cone=args.cone, space=args.space, confocal=args.confocal)
+        if args.refine:
+            options.update(refine=True)
     elif args.method == "exact":
         options.update(norm=args.norm, space=args.space)
     elif args.method == "sound":
@@ -181,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--space", choices=["wrench", "force"], default="wrench")
     ev.add_argument("--cone", choices=["paper", "single"], default="paper", help="ellipsoid cone model")
     ev.add_argument("--confocal", choices=["exact", "paper"], default="exact", help="d2's confocal root")
+    ev.add_argument("--refine", action="store_true", help="quality measured on the true cones (ellipsoid method)")
     ev.add_argument("--sides", type=int, default=6, help="pyramid sides (polyhedral)")
     ev.add_argument("--norm", choices=["linf", "l1"], default="linf", help="GWS kind (polyhedral)")
     ev.add_argument("--test", choices=["hull", "lp"], default="hull", help="force-closure test (polyhedral)")
