@@ -31,6 +31,17 @@ def require_choice(value: Any, name: str, choices: Iterable[str]) -> str:
     return value
 
 
+def require_positive_float(value: Any, name: str, what: str = "number") -> float:
+    """Raise ValueError unless ``value`` is a finite real number > 0 (``what`` names its kind)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = np.nan
+    if isinstance(value, bool) or not np.isfinite(number) or number <= 0.0:
+        raise ValueError(f"{name} must be a finite {what} > 0; got {value!r}.")
+    return number
+
+
 def require_positive_int(value: Any, name: str, minimum: int = 1) -> int:
     """Raise ValueError unless ``value`` is an integer >= ``minimum``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:

@@ -144,9 +144,9 @@ def _show_command(args: argparse.Namespace) -> int:
         raise ValueError("out: give --out PAGE.html, --png PICTURE.png or both.")
     scene = grasp_scene(obj, grasp, args.cone, args.sides)
     if args.out is not None:
-        from .view import scene_figure
+        from .view import write_scene_page
 
-        scene_figure(scene).write_html(args.out, include_plotlyjs=True, full_html=True)
+        write_scene_page(args.out, scene)
         print(f"wrote {args.out} (interactive page of {name})")
     if args.png is not None:
         from .plot import grasp_figure

@@ -44,11 +44,11 @@ class MeshObject:
     def describe(self) -> str:
         """One paragraph for people: faces, size and guessed units, watertightness, the checks."""
         extent = float(np.max(self.mesh.extents))
-        lines = [f"{self.name}: {len(self.mesh.faces)} faces, largest extent {extent:.4g} (units guessed: "
-                 f"{self.units}), {'watertight' if self.watertight else 'not watertight'}, reference point "
-                 f"{'centre of mass' if self.watertight else 'centroid of the convex hull'} "
-                 f"[{', '.join(f'{x:.4g}' for x in self.center)}], torque scale {self.torque_scale:.4g}."]
-        return " ".join(lines + list(self.notes))
+        summary = (f"{self.name}: {len(self.mesh.faces)} faces, largest extent {extent:.4g} (units guessed: "
+                   f"{self.units}), {'watertight' if self.watertight else 'not watertight'}, reference point "
+                   f"{'centre of mass' if self.watertight else 'centroid of the convex hull'} "
+                   f"[{', '.join(f'{x:.4g}' for x in self.center)}], torque scale {self.torque_scale:.4g}.")
+        return " ".join((summary,) + tuple(self.notes))
 
 
 #: (unit, largest extent above which a mesh is taken to be in it): an object a hand grasps spans
@@ -78,10 +78,9 @@ def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
     if not np.all(np.isfinite(mesh.vertices)):
         raise ValueError(f"mesh {name} must have finite vertex coordinates; it has NaN or infinite ones.")
     notes = []
-    areas = mesh.area_faces
-    if np.any(areas <= 1e-14 * max(float(areas.max()), 1e-300)):
+    keep = mesh.area_faces > 1e-14 * float(mesh.area_faces.max())
+    if not np.all(keep):
         mesh = mesh.copy()
-        keep = areas > 1e-14 * float(areas.max())
         notes.append(f"Removed {int((~keep).sum())} zero-area faces.")
         mesh.update_faces(keep)
         mesh.remove_unreferenced_vertices()

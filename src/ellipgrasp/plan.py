@@ -20,11 +20,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
-from ._validate import require_positive_int
+from ._validate import require_positive_float, require_positive_int
 from .grasp import Grasp
 from .mesh import MeshObject
 from .methods.ellipsoid import evaluate_ellipsoid
-from .sampling import surface_contacts
+from .sampling import in_both_cones, surface_contacts
 
 
 @dataclass(frozen=True)
@@ -80,20 +80,13 @@ class SurfaceCloud:
 def antipodal_partners(cloud: SurfaceCloud, friction: float, trials: int, rng: np.random.Generator) -> np.ndarray:
     """(k, 2) cloud-index pairs whose connecting line lies in both friction cones.
 
-    ``trials`` random pairs of cloud points are tested: kept when the line p1 -> p2 makes at most
-    atan(friction) with the inward normal n1 and p2 -> p1 with n2, so equal and opposite forces
-    along it lie in both cones. The cost does not grow with the mesh (no ray casting; for the
+    ``trials`` random pairs of cloud points are tested by :func:`ellipgrasp.sampling.in_both_cones`.
+    The cost does not grow with the mesh (no ray casting; for the
     first exit of the normal's ray see :func:`ellipgrasp.sampling.antipodal_pairs`).
     """
     pairs = rng.integers(0, len(cloud), size=(int(trials), 2))
-    line = cloud.points[pairs[:, 1]] - cloud.points[pairs[:, 0]]
-    length = np.linalg.norm(line, axis=1)
-    ok = length > 0.0
-    d = line / np.where(ok, length, 1.0)[:, None]
-    cos_limit = 1.0 / np.sqrt(1.0 + friction**2)
-    ok &= np.einsum("nd,nd->n", d, cloud.normals[pairs[:, 0]]) >= cos_limit
-    ok &= np.einsum("nd,nd->n", -d, cloud.normals[pairs[:, 1]]) >= cos_limit
-    return pairs[ok]
+    p, n = cloud.points[pairs], cloud.normals[pairs]
+    return pairs[in_both_cones(p[:, 0], n[:, 0], p[:, 1], n[:, 1], friction)]
 
 
 def _initial(cloud: SurfaceCloud, pairs: np.ndarray, fingers: int, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -321,12 +314,9 @@ def plan_grasps(
     patience = require_positive_int(patience, "patience")
     if not 0.0 < screen_share <= 1.0:
         raise ValueError(f"screen_share must be in (0, 1]; got {screen_share!r}.")
-    if not np.isfinite(time_budget) or not time_budget > 0.0:
-        raise ValueError(f"time_budget must be a positive number of seconds; got {time_budget!r}.")
-    if not np.isfinite(friction) or not friction > 0.0:
-        raise ValueError(f"friction must be > 0; got {friction!r}.")
-    if not np.isfinite(max_force) or not max_force > 0.0:
-        raise ValueError(f"max_force must be > 0; got {max_force!r}.")
+    time_budget = require_positive_float(time_budget, "time_budget", "number of seconds")
+    friction = require_positive_float(friction, "friction")
+    max_force = require_positive_float(max_force, "max_force")
     extent = float(np.max(obj.mesh.extents))
     min_distance = 0.05 * extent if min_distance is None else float(min_distance)
     if not min_distance >= 0.0:
@@ -354,28 +344,25 @@ def plan_grasps(
         tuples, values = search.run(score, tuples, values, start + time_budget, None, candidates, 4 * top)
     order = _distinct(tuples, values, len(tuples))
     order = order[np.isfinite(values[order])][:200]
-    picked = [int(order[i]) for i in _niches(cloud.points[tuples[order]], top, min_distance)]
-    chosen = [score.grasps(tuples[i]) for i in picked]
-    final = evaluate_ellipsoid(score.grasps(tuples[picked]), cone) if picked else None
-    rounds, restarts = search.rounds, search.restarts
+    picked = order[_niches(cloud.points[tuples[order]], top, min_distance)]
+    chosen = score.grasps(tuples[picked])  # batch (len(picked),)
+    final = evaluate_ellipsoid(chosen, cone)
     seconds = time.perf_counter() - start
     epsilons = [None] * len(picked)
     check_start = time.perf_counter()
-    if check and picked:
+    if check:
         from .methods.polyhedral import evaluate_polyhedral
 
-        epsilons = list(np.asarray(evaluate_polyhedral(score.grasps(tuples[picked]), sides=sides).quality, dtype=float))
+        epsilons = list(np.asarray(evaluate_polyhedral(chosen, sides=sides).quality, dtype=float))
     check_seconds = time.perf_counter() - check_start if check else 0.0
     planned = [PlannedGrasp(chosen[k], bool(final.force_closure[k]), float(final.quality[k]), epsilons[k])
                for k in range(len(picked))]
-    settings = {"fingers": fingers, "top": top, "time_budget": float(time_budget), "friction": float(friction),
-                "max_force": float(max_force), "cone": cone if isinstance(cone, str) else "custom",
-                "seed": seed, "min_distance": min_distance, "cloud_size": cloud_size, "sides": sides}
-    settings["restarts"] = restarts
-    settings["kernel_load_seconds"] = start - warm
-    settings["screen"] = screen_name
+    settings = {"fingers": fingers, "top": top, "time_budget": time_budget, "friction": friction,
+                "max_force": max_force, "cone": cone if isinstance(cone, str) else "custom", "seed": seed,
+                "min_distance": min_distance, "cloud_size": cloud_size, "sides": sides, "screen": screen_name,
+                "restarts": search.restarts, "kernel_load_seconds": start - warm}
     scored = score.count + (screen.count if screen is not score else 0)
-    return PlanResult(planned, scored, rounds, seconds, check_seconds, settings)
+    return PlanResult(planned, scored, search.rounds, seconds, check_seconds, settings)
 
 
 __all__ = ["PlanResult", "PlannedGrasp", "SurfaceCloud", "antipodal_partners", "plan_grasps"]

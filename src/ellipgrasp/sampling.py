@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ._validate import require_positive_int
+from ._validate import require_positive_float, require_positive_int
 from .grasp import Grasp
 from .mesh import MeshObject
 
@@ -82,6 +82,18 @@ def first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarra
     return rays, best_f[rays], best_t[rays]
 
 
+def in_both_cones(p1: np.ndarray, n1: np.ndarray, p2: np.ndarray, n2: np.ndarray, friction: float) -> np.ndarray:
+    """(k,) bool: the line p1 -> p2 makes at most atan(friction) with the inward normal n1 and
+    p2 -> p1 with n2 (so equal and opposite forces along it lie in both friction cones); points
+    (k, 3), unit normals (k, 3). Coincident points are False."""
+    line = p2 - p1
+    length = np.linalg.norm(line, axis=1)
+    ok = length > 1e-12 * max(float(np.max(np.abs(p1), initial=0.0)), 1.0)
+    d = line / np.where(ok, length, 1.0)[:, None]
+    cos_limit = 1.0 / np.sqrt(1.0 + float(friction) ** 2)
+    return ok & (np.einsum("kd,kd->k", d, n1) >= cos_limit) & (np.einsum("kd,kd->k", -d, n2) >= cos_limit)
+
+
 def antipodal_pairs(obj: MeshObject, count: int, friction: float, rng: np.random.Generator,
                     max_rounds: int = 50):
     """``count`` antipodal contact pairs: points (count, 2, 3) and inward normals (count, 2, 3).
@@ -91,7 +103,6 @@ def antipodal_pairs(obj: MeshObject, count: int, friction: float, rng: np.random
     inward normals (so equal and opposite forces along it lie in both cones).
     """
     mesh = obj.mesh
-    cos_limit = 1.0 / np.sqrt(1.0 + float(friction) ** 2)
     found_p, found_n = [], []
     have = 0
     scale = float(np.max(mesh.extents))
@@ -104,11 +115,7 @@ def antipodal_pairs(obj: MeshObject, count: int, friction: float, rng: np.random
             continue
         p2 = origins[rays] + distance[:, None] * n1[rays]
         n2 = -mesh.face_normals[faces]
-        line = p2 - p1[rays]
-        length = np.linalg.norm(line, axis=1)
-        ok = length > 1e-9 * scale
-        d = line / np.where(ok, length, 1.0)[:, None]
-        ok &= (np.sum(d * n1[rays], axis=1) >= cos_limit) & (np.sum(-d * n2, axis=1) >= cos_limit)
+        ok = in_both_cones(p1[rays], n1[rays], p2, n2, friction)
         if ok.any():
             found_p.append(np.stack([p1[rays][ok], p2[ok]], axis=1))
             found_n.append(np.stack([n1[rays][ok], n2[ok]], axis=1))
@@ -127,8 +134,7 @@ def antipodal_grasps(obj: MeshObject, fingers: int, count: int, friction: float 
     area-weighted surface contacts (batch shape (count,))."""
     fingers = require_positive_int(fingers, "fingers", minimum=2)
     count = require_positive_int(count, "count")
-    if not float(friction) > 0.0:
-        raise ValueError(f"friction must be > 0; got {friction!r}.")
+    friction = require_positive_float(friction, "friction")
     rng = np.random.default_rng(seed)
     points, normals = antipodal_pairs(obj, count, friction, rng)
     if fingers > 2:

@@ -63,12 +63,16 @@ def scene_figure(scene: GraspScene):
     return fig
 
 
-def write_grasp_page(path: str | os.PathLike, obj: MeshObject, grasp: Grasp, cone="paper", sides: int = 6) -> str:
-    """Write the self-contained interactive page of one grasp (plotly.js inlined); returns the path."""
+def write_scene_page(path: str | os.PathLike, scene: GraspScene) -> str:
+    """Write the self-contained interactive page of a scene (plotly.js inlined); returns the path."""
     path = os.fspath(path)
-    fig = scene_figure(grasp_scene(obj, grasp, cone, sides))
-    fig.write_html(path, include_plotlyjs=True, full_html=True, config={"responsive": True})
+    scene_figure(scene).write_html(path, include_plotlyjs=True, full_html=True, config={"responsive": True})
     return path
 
 
-__all__ = ["scene_figure", "write_grasp_page"]
+def write_grasp_page(path: str | os.PathLike, obj: MeshObject, grasp: Grasp, cone="paper", sides: int = 6) -> str:
+    """Write the self-contained interactive page of one grasp on ``obj``; returns the path."""
+    return write_scene_page(path, grasp_scene(obj, grasp, cone, sides))
+
+
+__all__ = ["scene_figure", "write_grasp_page", "write_scene_page"]

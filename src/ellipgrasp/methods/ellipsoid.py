@@ -93,7 +93,8 @@ def _eigen_terms(A_inv: np.ndarray, c: np.ndarray):
     """Eigen-decomposition of A^-1 and the quantities every measure needs.
 
     Returns mu (ascending eigenvalues of A^-1), lam (eigenvalues of A; 0 on a flat combination's
-    null directions), g (= V^T c), flat (bool), g_null2 (squared off-range part of c).
+    null directions), g (= V^T c), flat (bool), g_null2 (squared off-range part of c), V (the
+    eigenvectors, columns).
     """
     mu, V = np.linalg.eigh(A_inv)
     g = np.einsum("...ki,...k->...i", V, c)
@@ -103,7 +104,7 @@ def _eigen_terms(A_inv: np.ndarray, c: np.ndarray):
     with np.errstate(divide="ignore"):
         lam = np.where(in_range, 1.0 / np.where(in_range, mu, 1.0), 0.0)
     g_null2 = np.sum(np.where(in_range, 0.0, g * g), axis=-1)
-    return mu, lam, g, flat, g_null2
+    return mu, lam, g, flat, g_null2, V
 
 
 def solve_symmetric(S: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -126,7 +127,7 @@ def _signed_from_terms(lam, g, flat, g_null2, e_range, level):
 
 def signed_distance(A_inv: np.ndarray, c: np.ndarray, level: float = 1.0) -> np.ndarray:
     """Signed distance from the origin to the boundary of {(w - c)^T A (w - c) <= level}, (...) float."""
-    _, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+    _, lam, g, flat, g_null2, _ = _eigen_terms(A_inv, c)
     return _signed_from_terms(lam, g, flat, g_null2, np.sum(lam * g * g, axis=-1), level)
 
 
@@ -148,7 +149,7 @@ def _line_distance(lam, g, h, e, m, fallback):
 
 def _measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):
     """e, d1, d2 and the signed exact distance of each GWS ellipsoid; arrays (..., J)."""
-    mu, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+    mu, lam, g, flat, g_null2, _ = _eigen_terms(A_inv, c)
     D = mu.shape[-1]
     e_range = np.sum(lam * g * g, axis=-1)
     e = np.where(flat & (g_null2 > 0.0), np.inf, e_range)
@@ -228,7 +229,7 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", k
             break
         c = centers[alive[:, None], idx, row, :].sum(axis=-2)
         A_inv = shapes[alive[:, None], idx, row, :, :].sum(axis=-3)
-        _, lam, g, flat, g_null2 = _eigen_terms(A_inv, c)
+        _, lam, g, flat, g_null2, _ = _eigen_terms(A_inv, c)
         alive = alive[~flat & (np.sum(lam * g * g, axis=-1) < m)]
     verdict = np.zeros(flat_grasp.size, dtype=bool)
     verdict[alive] = True

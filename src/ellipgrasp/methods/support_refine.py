@@ -19,6 +19,7 @@ import numpy as np
 from ..grasp import Grasp
 from .exact import FC_TOLERANCE, _contact_data, _sample_directions, _support, _support_data, local_search
 from ._roots import nearest_point
+from .ellipsoid import _eigen_terms
 
 #: Defaults of the local search (measured on bunny grasps, see ``evaluate_ellipsoid(refine=True)``).
 STARTS = 4
@@ -48,15 +49,9 @@ def weakest_directions(A_inv: np.ndarray, c: np.ndarray, level: float) -> np.nda
     -------
     (..., D) float, unit vectors.
     """
-    mu, V = np.linalg.eigh(A_inv)
-    g = np.einsum("...ki,...k->...i", V, c)
-    mu_max = mu[..., -1:]
-    in_range = mu > 1e-10 * mu_max
-    with np.errstate(divide="ignore"):
-        lam = np.where(in_range, 1.0 / np.where(in_range, mu, 1.0), 0.0)
-    flat = ~np.all(in_range, axis=-1)
+    mu, lam, g, flat, _, V = _eigen_terms(A_inv, c)
     inside = np.sum(lam * g * g, axis=-1) < level
-    p = nearest_point(np.where(mu_max > 0.0, lam, 1.0), g, level)
+    p = nearest_point(np.where(mu[..., -1:] > 0.0, lam, 1.0), g, level)
     p = np.where(inside[..., None], p, -p)
     # flat: the null direction (the lowest eigenvalue's), pointing against c
     null = np.where(np.arange(mu.shape[-1]) == 0, 1.0, 0.0) * np.where(g[..., :1] > 0.0, -1.0, 1.0)
