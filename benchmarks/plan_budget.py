@@ -2,8 +2,9 @@
 built-in trimesh.creation shapes, 4 fingers, friction 0.5, max force 5 N.
 
 For each object: the planner with the default settings and a 0.5 s budget for ``--seeds`` seeds,
-and ``--long-seeds`` 30 s searches in each of two modes (the default, and screening by the
-one-ellipsoid model, which finds other basins). Prints each 0.5 s run's best quality over the best
+and ``--long-seeds`` 30 s searches in each of three modes (the default; screening by the
+one-ellipsoid model, which finds other basins; and contacts anywhere on the surface, a 12,000-point
+cloud, so that the reference is not limited to the default's contacts near the convex hull). Prints each 0.5 s run's best quality over the best
 quality of all the 30 s searches of that object. The target: at least 0.90, with a
 force-closure grasp. Run alone: the budget is wall-clock time, so a busy machine gives fewer rounds.
 
@@ -35,12 +36,14 @@ def main() -> int:
         plan_grasps(obj, time_budget=0.1, check=False)  # load the compiled kernels once
         long_runs = [dict(seed=100 + s) for s in range(args.long_seeds)]
         long_runs += [dict(seed=200 + s, screen="single") for s in range(args.long_seeds)]
+        long_runs += [dict(seed=300 + s, reach=None, cloud_size=12000) for s in range(args.long_seeds)]
         best_long, long_text = -np.inf, []
         for options in long_runs:
             r = plan_grasps(obj, time_budget=args.long, check=False, **options)
             best_long = max(best_long, r.grasps[0].quality)
             long_text.append(f"{r.grasps[0].quality:.4f} ({r.rounds} rounds, {r.settings['restarts']} restarts"
-                             f"{', screened' if 'screen' in options else ''})")
+                             f"{', screened' if 'screen' in options else ''}"
+                             f"{', anywhere' if 'reach' in options else ''})")
         short, seconds, fc = [], [], []
         for seed in range(args.seeds):
             t0 = time.perf_counter()

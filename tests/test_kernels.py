@@ -88,3 +88,32 @@ def test_kernel_option_errors():
     with pytest.raises(ValueError, match="kernel 'numba' computes the exact confocal root only"):
         evaluate(g, kernel="numba", confocal="paper")
     assert evaluate(g, confocal="paper").options["kernel"] == "numpy"
+
+
+def test_screening_scores_are_exact_above_the_floor_and_bounds_below():
+    """The planner's scores: without a floor, evaluate(early_rejection=True)'s; with one, the same
+    verdicts, the exact d_min at or above it, and below it a value in [d_min, floor); a degenerate
+    grasp (three coincident contacts) is NaN, not left to the slow reference."""
+    from ellipgrasp.methods.ellipsoid import screening_scores
+
+    obj = demo_object()
+    g = facet_grasps(obj, 4, 4000, 0.5, 5.0, seed=3)
+    exact = evaluate(g, early_rejection=True)
+    args = (g.points, g.normals, obj.center, obj.torque_scale, 0.5, 5.0)
+    quality, verdict = screening_scores(*args)
+    np.testing.assert_array_equal(verdict, exact.force_closure)
+    np.testing.assert_allclose(quality, exact.quality, rtol=1e-12)
+    fc = exact.force_closure
+    floor = float(np.median(exact.quality[fc]))
+    quality, verdict = screening_scores(*args, floor=floor)
+    np.testing.assert_array_equal(verdict, fc)
+    above = quality >= floor
+    assert 0 < above.sum() < fc.sum()
+    np.testing.assert_allclose(quality[above], exact.quality[above], rtol=1e-12)
+    assert np.all(exact.quality[above] >= floor)
+    below = fc & ~above
+    assert np.all((quality[below] >= exact.quality[below] - 1e-12) & (quality[below] < floor))
+    p = np.array([[[0.0, 0, 1.0]] * 4])
+    n = np.array([[[0.0, 0, -1.0]] * 4])
+    q, v = screening_scores(p, n, np.zeros(3), 1.0, 0.5, 5.0)
+    assert np.isnan(q[0]) and not v[0]

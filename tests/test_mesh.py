@@ -97,6 +97,9 @@ def test_nan_vertices_and_degenerate_faces():
     obj = mesh_object(trimesh.Trimesh(vertices, faces, process=False), "box with a sliver")
     assert len(obj.mesh.faces) == 12 and obj.watertight
     assert any("zero-area" in note for note in obj.notes)
+    sheet = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]], process=False)
+    with pytest.raises(ValueError, match="must enclose a volume"):
+        mesh_object(sheet, "sheet")
 
 
 def test_resolve_object_names_and_bad_names():

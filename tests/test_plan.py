@@ -9,7 +9,7 @@ import pytest
 from ellipgrasp import Grasp, evaluate
 from ellipgrasp.cli import main
 from ellipgrasp.mesh import resolve_object
-from ellipgrasp.plan import antipodal_partners, plan_grasps, SurfaceCloud
+from ellipgrasp.plan import antipodal_partners, hull_depth, plan_grasps, SurfaceCloud
 
 
 def test_planned_grasps_are_on_the_sphere_distinct_and_scored_like_evaluate():
@@ -63,7 +63,7 @@ def test_antipodal_partners_lie_in_both_cones():
 
 @pytest.mark.parametrize("kwargs, message", [({"fingers": 1}, "fingers"), ({"time_budget": 0.0}, "time_budget"),
                                              ({"friction": -0.1}, "friction"), ({"max_force": np.nan}, "max_force"),
-                                             ({"min_distance": -1.0}, "min_distance")])
+                                             ({"min_distance": -1.0}, "min_distance"), ({"reach": -0.1}, "reach")])
 def test_bad_plan_arguments_name_themselves(kwargs, message):
     with pytest.raises(ValueError, match=message):
         plan_grasps(resolve_object("box"), **kwargs)
@@ -94,3 +94,30 @@ def test_plan_cli_table_and_bad_mesh(tmp_path, capsys):
     assert "mesh must be a readable mesh file" in capsys.readouterr().err
     assert main(["plan", "teapot"]) == 2
     assert "mesh must be a mesh file, 'bunny' or one of" in capsys.readouterr().err
+
+
+def test_hull_depth_of_points_in_a_box_is_the_distance_to_the_nearest_face():
+    obj = resolve_object("box")  # trimesh.creation.box: 0.06 x 0.04 x 0.1 at the origin
+    half = obj.mesh.extents / 2.0
+    p = np.random.default_rng(0).uniform(-half, half, size=(500, 3))
+    np.testing.assert_allclose(hull_depth(obj, p), np.min(half - np.abs(p), axis=1), atol=1e-12)
+
+
+def test_the_reachable_cloud_keeps_to_the_outside_of_a_torus():
+    """A torus's hole lies inside its convex hull: with a reach the cloud keeps only points near
+    the hull (the outer rim), as many as asked; without one it covers the hole's side too."""
+    obj = resolve_object("torus")
+    extent = float(np.max(obj.mesh.extents))
+    anywhere = SurfaceCloud(obj, 3000, np.random.default_rng(0))
+    outside = SurfaceCloud(obj, 3000, np.random.default_rng(0), 0.01 * extent)
+    assert len(outside) == 3000 and np.all(outside.depth <= 0.01 * extent * (1 + 1e-9))
+    assert np.allclose(outside.depth, hull_depth(obj, outside.points))
+    # the hole side is 0.02 (the minor radius) deep below the flat top and bottom of the hull
+    assert np.mean(anywhere.depth > 0.01 * extent) > 0.2 and anywhere.depth.max() > 0.019
+    # major radius 0.05, minor 0.02: the hole's side (down to 0.03 from the axis) is left out; the
+    # points near the flat top and bottom of the hull come within sqrt(2 x 0.02 x reach) of 0.05
+    radial = np.linalg.norm(outside.points[:, :2], axis=1)
+    assert radial.min() > 0.04 and np.linalg.norm(anywhere.points[:, :2], axis=1).min() < 0.031
+    result = plan_grasps(obj, fingers=3, top=1, time_budget=0.2, check=False)
+    assert np.all(hull_depth(obj, result.grasps[0].grasp.points) <= 0.01 * extent * (1 + 1e-9))
+    assert result.settings["reach"] == 0.01

@@ -86,6 +86,10 @@ def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
         mesh.remove_unreferenced_vertices()
     if len(mesh.faces) == 0 or float(mesh.area) <= 0.0:
         raise ValueError(f"mesh {name} must have faces with area; all its faces are degenerate.")
+    spread = np.linalg.svd(mesh.vertices - mesh.vertices.mean(axis=0), compute_uv=False)
+    if spread[-1] <= 1e-9 * spread[0]:
+        raise ValueError(f"mesh {name} must enclose a volume; its vertices lie in one plane (a sheet cannot be "
+                         "grasped from one side).")
     watertight = bool(mesh.is_watertight)
     if watertight and mesh.volume < 0.0:
         mesh = mesh.copy()

@@ -2,12 +2,15 @@
 refinement that moves contacts over the surface to raise d_min, within a time budget.
 
 The surface is represented by a cloud of area-weighted points with interpolated inward normals
-(:func:`ellipgrasp.sampling.surface_contacts`) in a k-d tree; a grasp is m
-indices into the cloud. Candidates are random m-tuples, antipodal-style tuples (pairs whose
+(:func:`ellipgrasp.sampling.surface_contacts`) in a k-d tree, by default only those within 1 % of
+the object's size of its convex hull (where fingertips reach, and where the best grasps of a
+non-convex object lie: contacts far out give the longest lever arms); a grasp is m indices into
+the cloud. Candidates are random m-tuples, antipodal-style tuples (pairs whose
 normals oppose within the friction cone) and balanced tuples (the last contact's normal wrench
 nearly cancels the others'). Refinement is a population search: the best distinct
 grasps each spawn children that move one or two contacts by random steps of many sizes (snapped to
-the cloud), scored in one batch per round by ``evaluate_ellipsoid(early_rejection=True)``, so a
+the cloud) or move one contact anywhere and another to balance the rest, scored in one batch per
+round by the early-rejection kernel (:func:`ellipgrasp.methods.ellipsoid.screening_scores`), so a
 non-force-closure grasp climbs by its rejection margin and a force-closure one by its d_min.
 """
 
@@ -23,7 +26,7 @@ from scipy.spatial.distance import cdist
 from ._validate import require_positive_float, require_positive_int
 from .grasp import Grasp
 from .mesh import MeshObject
-from .methods.ellipsoid import evaluate_ellipsoid
+from .methods.ellipsoid import evaluate_ellipsoid, screening_scores
 from .sampling import in_both_cones, surface_contacts
 
 
@@ -64,10 +67,28 @@ class PlanResult:
 class SurfaceCloud:
     """Surface points (N, 3), inward normals (N, 3), a k-d tree of the points (``tree``), each
     point's unit normal wrench ``[n, torque_scale (p - center) x n]`` (N, 6) and a k-d tree of those
-    (``wrench_tree``)."""
+    (``wrench_tree``); ``depth`` (N,) is each point's distance inside the object's convex hull."""
 
-    def __init__(self, obj: MeshObject, size: int, rng: np.random.Generator):
-        self.points, self.normals = surface_contacts(obj, size, rng)
+    def __init__(self, obj: MeshObject, size: int, rng: np.random.Generator, reach: float | None = None):
+        """``size`` points; with ``reach`` (length units) only points at most that deep inside the
+        hull, drawn until there are ``size`` of them (at most 8 more draws)."""
+        points, normals = surface_contacts(obj, size, rng)
+        depth = hull_depth(obj, points)
+        if reach is not None:
+            limit = reach + 1e-9 * float(np.max(obj.mesh.extents))  # points on the hull, to rounding
+            parts, found = [(points, normals, depth)], int(np.sum(depth <= limit))
+            for _ in range(8):
+                if found >= size:
+                    break
+                share = max(found, 1) / sum(len(part[0]) for part in parts)
+                p, n = surface_contacts(obj, int(min(8 * size, 1.1 * (size - found) / share)) + 1, rng)
+                d = hull_depth(obj, p)
+                parts.append((p, n, d))
+                found += int(np.sum(d <= limit))
+            points, normals, depth = (np.concatenate(arrays) for arrays in zip(*parts))
+            keep = np.flatnonzero(depth <= limit)[:size]
+            points, normals, depth = points[keep], normals[keep], depth[keep]
+        self.points, self.normals, self.depth = points, normals, depth
         self.tree = cKDTree(self.points)
         arm = self.points - obj.center
         self.wrenches = np.concatenate([self.normals, obj.torque_scale * np.cross(arm, self.normals)], axis=1)
@@ -75,6 +96,18 @@ class SurfaceCloud:
 
     def __len__(self) -> int:
         return len(self.points)
+
+
+def hull_depth(obj: MeshObject, points: np.ndarray) -> np.ndarray:
+    """(N,) distance of each point (N, 3) inside the convex hull of ``obj``'s vertices to the
+    hull's boundary (length units; 0 on the hull: the nearest facet plane)."""
+    hull = obj.mesh.convex_hull
+    normals, offsets = hull.face_normals, np.einsum("fd,fd->f", hull.face_normals, hull.triangles[:, 0])
+    depth = np.full(len(points), np.inf)
+    for lo in range(0, len(points), 4096):
+        chunk = points[lo:lo + 4096]
+        depth[lo:lo + 4096] = np.min(offsets - chunk @ normals.T, axis=1)
+    return depth
 
 
 def antipodal_partners(cloud: SurfaceCloud, friction: float, trials: int, rng: np.random.Generator) -> np.ndarray:
@@ -127,8 +160,10 @@ class _Scorer:
         return Grasp(self.cloud.points[tuples], self.cloud.normals[tuples], self.friction, self.max_force, 0.0,
                      self.obj.torque_scale, self.obj.center)
 
-    def __call__(self, tuples: np.ndarray):
-        """(B,) scores and (B,) verdicts; crowded grasps are not evaluated (score -inf)."""
+    def __call__(self, tuples: np.ndarray, floor: float = -np.inf):
+        """(B,) scores and (B,) verdicts; crowded grasps are not evaluated (score -inf), nor the
+        rare ones the compiled kernel would leave to the slow reference (score -inf). Scores at or
+        above ``floor`` are exact; below it, upper bounds of d_min (see ``screening_scores``)."""
         p = self.cloud.points[tuples]  # (B, m, 3)
         m = tuples.shape[1]
         crowded = np.zeros(len(tuples), dtype=bool)
@@ -140,28 +175,39 @@ class _Scorer:
         verdict = np.zeros(len(tuples), dtype=bool)
         room = np.flatnonzero(~crowded)
         if len(room):
-            result = evaluate_ellipsoid(self.grasps(tuples[room]), self.cone, early_rejection=True)
-            score[room] = np.asarray(result.quality, dtype=np.float64)
-            verdict[room] = np.asarray(result.force_closure)
+            quality, fc = screening_scores(p[room], self.cloud.normals[tuples[room]], self.obj.center,
+                                           self.obj.torque_scale, self.friction, self.max_force, self.cone,
+                                           floor)
+            score[room] = np.where(np.isnan(quality), -np.inf, quality)
+            verdict[room] = fc
         self.count += len(room)
         return score, verdict
 
 
-def _distinct(tuples: np.ndarray, score: np.ndarray, keep: int) -> np.ndarray:
-    """Indices of the ``keep`` best rows with distinct contact sets."""
+def _distinct(tuples: np.ndarray, score: np.ndarray, keep: int, size: int) -> np.ndarray:
+    """Indices of the ``keep`` best rows of ``tuples`` (B, m), indices below ``size``, with
+    distinct contact sets."""
     order = np.argsort(-score, kind="stable")
-    _, first = np.unique(np.sort(tuples[order], axis=1), axis=0, return_index=True)
+    rows = np.sort(tuples[order], axis=1)
+    m = rows.shape[1]
+    if m * np.log2(max(size, 2)) < 62:  # one integer per contact set
+        keys = rows @ (np.int64(size) ** np.arange(m, dtype=np.int64))
+        _, first = np.unique(keys, return_index=True)
+    else:
+        _, first = np.unique(rows, axis=0, return_index=True)
     unique = order[np.sort(first)]
     return unique[:keep]
 
 
 def _mutate(parents: np.ndarray, cloud: SurfaceCloud, children: int, extent: float,
-            rng: np.random.Generator, teleport: float = 0.1, balance: float = 0.4) -> np.ndarray:
+            rng: np.random.Generator, teleport: float = 0.1, balance: float = 0.4, pair: float = 0.2) -> np.ndarray:
     """(P * children, m) tuples: each child moves one contact (a third of them two) by a random
     step of 0.5 % to 20 % of ``extent`` (log-uniform) in space, snapped to the nearest cloud point,
     or (a ``teleport`` share of the moves) to anywhere on the cloud, so that small polishing steps
     and jumps across the object both happen every round; a ``balance`` share of the children then
-    has one contact moved to where its normal wrench cancels the others' (:func:`_balance`)."""
+    has one contact moved to where its normal wrench cancels the others' (:func:`_balance`), and a
+    ``pair`` share has one contact moved anywhere and another one then balanced (a jump into
+    another basin needs two contacts moved together)."""
     kids = np.repeat(parents, children, axis=0)
     B, m = kids.shape
     rows = np.arange(B)
@@ -175,6 +221,11 @@ def _mutate(parents: np.ndarray, cloud: SurfaceCloud, children: int, extent: flo
         kids[chosen, which] = np.where(jump, rng.integers(0, len(cloud), size=len(chosen)), moved)
     rebalance = rows[rng.random(B) < balance]  # move a contact to where it balances the others
     kids[rebalance] = _balance(cloud, kids[rebalance], rng.integers(0, m, size=len(rebalance)))
+    leap = rows[rng.random(B) < pair]
+    i = rng.integers(0, m, size=len(leap))
+    j = (i + rng.integers(1, m, size=len(leap))) % m
+    kids[leap, i] = rng.integers(0, len(cloud), size=len(leap))
+    kids[leap] = _balance(cloud, kids[leap], j)
     return kids
 
 
@@ -183,8 +234,14 @@ def _niches(points: np.ndarray, keep: int, radius: float) -> list[int]:
     every contact lies within ``radius`` of a contact of an earlier pick (a near copy); at most
     ``keep`` indices."""
     N, m = points.shape[:2]
-    near = (cdist(points.reshape(N * m, 3), points.reshape(N * m, 3)) <= radius).reshape(N, m, N, m)
-    copy = near.any(axis=3).all(axis=1)  # copy[j, i]: every contact of j near one of i's
+    near = cdist(points.reshape(N * m, 3), points.reshape(N * m, 3), "sqeuclidean") <= radius**2
+    near = near.reshape(N, m, N, m)
+    touched = near[..., 0].copy()  # touched[j, a, i]: contact a of j near some contact of i
+    for b in range(1, m):
+        touched |= near[..., b]
+    copy = touched[:, 0].copy()  # copy[j, i]: every contact of j near one of i's
+    for a in range(1, m):
+        copy &= touched[:, a]
     blocked = np.zeros(len(points), dtype=bool)
     picked: list[int] = []
     for i in range(len(points)):
@@ -209,6 +266,10 @@ def _load_kernels(fingers: int, cones: list) -> None:
             evaluate_ellipsoid(g, model, early_rejection=True)
 
 
+#: Seconds the search leaves of the budget for picking and evaluating the top grasps (about 3 ms).
+_FINAL_SECONDS = 0.006
+
+
 class _Search:
     """The population search of :func:`plan_grasps` (one instance per plan, counting rounds and
     restarts over its runs)."""
@@ -218,31 +279,35 @@ class _Search:
         self.population, self.children, self.fresh, self.niche = population, children, fresh, niche
         self.rounds = self.restarts = 0
 
-    def run(self, score, tuples, values, deadline, patience, candidates, hall_size):
-        """Rounds until ``deadline`` (perf_counter seconds); after ``patience`` rounds without a
+    def run(self, score, tuples, values, deadline, patience, candidates, hall_size, restart_cost=0.0):
+        """Rounds until ``deadline`` (perf_counter seconds; a restart costs ``restart_cost`` seconds
+        more than a round); after ``patience`` rounds without a
         0.1 % gain (None: never) the population's best go to a hall and it restarts from
         ``candidates`` new ones. Returns every kept tuple (hall and population) with its score."""
         hall_tuples, hall_values = tuples[:0], values[:0]
         last, stale, record = 0.0, 0, -np.inf
         while True:
             now = time.perf_counter()
-            if now + 1.5 * last > deadline:  # the next round would end past the deadline
+            restart = patience is not None and stale >= patience
+            if now + 1.5 * last + (restart_cost if restart else 0.0) > deadline:  # it would end past the deadline
                 break
-            if patience is not None and stale >= patience:  # stuck in one basin: keep its best, start anew
-                keep = _distinct(tuples, values, hall_size)
+            if restart:  # stuck in one basin: keep its best, start anew
+                keep = _distinct(tuples, values, hall_size, len(self.cloud))
                 hall_tuples = np.concatenate([hall_tuples, tuples[keep]])
                 hall_values = np.concatenate([hall_values, values[keep]])
                 tuples = _initial(self.cloud, self.pairs, self.fingers, candidates, self.rng)
                 values, _ = score(tuples)
                 stale, record = 0, -np.inf
                 self.restarts += 1
-            best = _distinct(tuples, values, 4 * self.population)
+            best = _distinct(tuples, values, 4 * self.population, len(self.cloud))
             best = best[np.isfinite(values[best])]
             keep = np.array(_niches(self.cloud.points[tuples[best]], self.population, self.niche), dtype=np.intp)
             tuples, values = tuples[best[keep]], values[best[keep]]
             fresh = _initial(self.cloud, self.pairs, self.fingers, self.fresh, self.rng)  # keep exploring
             kids = np.concatenate([_mutate(tuples, self.cloud, self.children, self.extent, self.rng), fresh])
-            kid_values, _ = score(kids)
+            # a child below every parent cannot enter the next population: its bound is enough
+            floor = float(values.min()) if len(values) == self.population else -np.inf
+            kid_values, _ = score(kids, floor)
             tuples, values = np.concatenate([tuples, kids]), np.concatenate([values, kid_values])
             self.rounds += 1
             top_value = float(np.max(values)) if len(values) else -np.inf
@@ -261,7 +326,7 @@ def plan_grasps(
     max_force: float = 5.0,
     cone="paper",
     seed: int | None = 0,
-    cloud_size: int = 12000,
+    cloud_size: int = 3000,
     candidates: int = 6000,
     population: int = 48,
     children: int = 24,
@@ -270,6 +335,7 @@ def plan_grasps(
     screen: str | None = None,
     screen_share: float = 0.7,
     min_distance: float | None = None,
+    reach: float | None = 0.01,
     check: bool = True,
     sides: int = 6,
 ) -> PlanResult:
@@ -284,7 +350,8 @@ def plan_grasps(
     time_budget : seconds for sampling, scoring and refinement (the polyhedral check is extra).
     friction, max_force : the contacts' friction coefficient and max normal force [N].
     cone : the ellipsoid cone model scored with (``"paper"`` by default).
-    cloud_size : surface points the contacts move over; candidates : the first batch of random,
+    cloud_size : surface points the contacts move over (a coarser cloud is searched faster, a
+        finer one resolves the optimum better; 3,000 suits 0.5 s); candidates : the first batch of random,
         antipodal-style and balanced grasps; population, children, fresh_candidates : the
         refinement's parents per round (no two near copies), children per parent and new candidates
         per round;
@@ -297,6 +364,9 @@ def plan_grasps(
         rates low, and on the torus, box and cone it found worse grasps (benchmarks/plan_budget.py).
     min_distance : smallest distance between two contacts of a grasp (fingertips need room),
         length units; default 5 % of the largest extent of the mesh.
+    reach : contacts lie within ``reach`` x the largest extent of the convex hull of the mesh
+        (fingertips touch the outside of the object; on the bunny the best grasps found lie within
+        1 %, and searching only there finds them within 0.5 s); None: anywhere on the surface.
     check : also compute the polyhedral (qhull) epsilon of the returned grasps, with ``sides``.
 
     Returns
@@ -321,11 +391,13 @@ def plan_grasps(
     min_distance = 0.05 * extent if min_distance is None else float(min_distance)
     if not min_distance >= 0.0:
         raise ValueError(f"min_distance must be >= 0; got {min_distance!r}.")
+    if reach is not None and not float(reach) >= 0.0:
+        raise ValueError(f"reach must be a share of the object's size >= 0, or None (anywhere); got {reach!r}.")
     warm = time.perf_counter()
     _load_kernels(fingers, [c for c in (cone, screen) if c is not None])
     start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
     rng = np.random.default_rng(seed)
-    cloud = SurfaceCloud(obj, cloud_size, rng)
+    cloud = SurfaceCloud(obj, cloud_size, rng, None if reach is None else reach * extent)
     pairs = antipodal_partners(cloud, friction, 100_000, rng)
     score = _Scorer(obj, cloud, friction, max_force, cone, min_distance)
     # optional screening, e.g. by the one-ellipsoid model: 5.6 times faster on bunny candidates, its
@@ -333,16 +405,19 @@ def plan_grasps(
     screen = _Scorer(obj, cloud, friction, max_force, screen, min_distance) if screen is not None else score
     search = _Search(cloud, pairs, fingers, extent, rng, population, children, fresh_candidates, min_distance)
 
+    first = time.perf_counter()
     tuples = _initial(cloud, pairs, fingers, candidates, rng)
     values, _ = screen(tuples)
-    screen_end = start + (screen_share if screen is not score else 1.0) * time_budget
-    tuples, values = search.run(screen, tuples, values, screen_end, patience, candidates, 4 * top)
+    restart_cost = time.perf_counter() - first
+    end = start + time_budget - _FINAL_SECONDS  # the search leaves time for the final evaluation
+    screen_end = end - (1.0 - screen_share) * time_budget if screen is not score else end
+    tuples, values = search.run(screen, tuples, values, screen_end, patience, candidates, 4 * top, restart_cost)
     if screen is not score:  # the best screened grasps, scored and refined by the chosen model
-        keep = _distinct(tuples, values, 8 * population)
+        keep = _distinct(tuples, values, 8 * population, len(cloud))
         tuples = tuples[keep]
         values, _ = score(tuples)
-        tuples, values = search.run(score, tuples, values, start + time_budget, None, candidates, 4 * top)
-    order = _distinct(tuples, values, len(tuples))
+        tuples, values = search.run(score, tuples, values, end, None, candidates, 4 * top)
+    order = _distinct(tuples, values, len(tuples), len(cloud))
     order = order[np.isfinite(values[order])][:200]
     picked = order[_niches(cloud.points[tuples[order]], top, min_distance)]
     chosen = score.grasps(tuples[picked])  # batch (len(picked),)
@@ -359,7 +434,7 @@ def plan_grasps(
                for k in range(len(picked))]
     settings = {"fingers": fingers, "top": top, "time_budget": time_budget, "friction": friction,
                 "max_force": max_force, "cone": cone if isinstance(cone, str) else "custom", "seed": seed,
-                "min_distance": min_distance, "cloud_size": cloud_size, "sides": sides, "screen": screen_name,
+                "min_distance": min_distance, "reach": reach, "cloud_size": len(cloud), "sides": sides, "screen": screen_name,
                 "restarts": search.restarts, "kernel_load_seconds": start - warm}
     scored = score.count + (screen.count if screen is not score else 0)
     return PlanResult(planned, scored, search.rounds, seconds, check_seconds, settings)

@@ -426,7 +426,7 @@ def _grasp_full(centers, shapes, combos, level, b, res, per, S, c, W, ta, tb, ct
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
+def _grasp_summary(centers, shapes, combos, level, floor, b, res, verdict_only, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
                    W, ta, tb, ct, ip, lr, y, q, u, Linv, D):
     """Verdict with early rejection and, for force-closure grasps, d_min with pruning.
 
@@ -434,7 +434,9 @@ def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj,
     ``(sqrt(|h|^2 + T (m - e)) - |h|) / T`` with h = A c and T = trace(A) >= max eig(A) (from
     ``m = e(w) <= e + 2 |h| |w| + max eig(A) |w|^2`` on the boundary); d2 is computed only where that
     bound is below the smallest value found so far, so d_min is exact. A rejected grasp gets the
-    rejection margin ``-(e - m) / (2 |h|)`` of its first failing combination.
+    rejection margin ``-(e - m) / (2 |h|)`` of its first failing combination. A force-closure grasp
+    whose smallest d1 is below ``floor`` gets that d1 (an upper bound of its d_min, below the
+    floor) without the d2 roots: a search that drops grasps below a floor needs no more.
     res[:, b] = [fc, quality, status]. D is passed so that the spatial call site's literal 6 unrolls.
     """
     J = combos.shape[0]
@@ -482,7 +484,7 @@ def _grasp_summary(centers, shapes, combos, level, b, res, verdict_only, Sj, Lj,
         ej[j] = e
         hnj[j] = hn
         lbj[j] = (np.sqrt(hn * hn + T * (level - e)) - hn) / T
-    if not verdict_only:
+    if not verdict_only and best >= floor:
         for j in range(J):
             if lbj[j] >= best:
                 continue
@@ -574,7 +576,7 @@ FULL, SUMMARY, VERDICT = 0, 1, 2
 
 @njit(cache=True, error_model="numpy")
 def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, fmin, k, centers_all, shapes_all,
-           combos, level, mode, res, per):
+           combos, level, floor, mode, res, per):
     """Grasps start..stop-1: per-contact terms from the raw contacts (spatial) or given. Returns the
     number of grasps left to the reference (status 1)."""
     J, m = combos.shape
@@ -629,10 +631,10 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
         elif mode == FULL:
             _grasp_full(C, M, combos, level, b, res, per, S, c, W, ta, tb, ct, ip, lr, y, h, z, q, u, out, D)
         elif spatial:
-            _grasp_summary(C, M, combos, level, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
+            _grasp_summary(C, M, combos, level, floor, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
                            W, ta, tb, ct, ip, lr, y, q, u, Linv, 6)
         else:
-            _grasp_summary(C, M, combos, level, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
+            _grasp_summary(C, M, combos, level, floor, b, res, mode == VERDICT, Sj, Lj, cj, hj, zj, ej, hnj, lbj,
                            W, ta, tb, ct, ip, lr, y, q, u, Linv, D)
     flagged = 0
     for b in range(start, stop):
@@ -643,12 +645,12 @@ def _range(start, stop, spatial, P, N, center, gamma, model, triples, mu, fmax, 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _parallel(blocks, spatial, P, N, center, gamma, model, triples, mu, fmax, fmin, k, centers_all, shapes_all,
-              combos, level, mode, res, per):
+              combos, level, floor, mode, res, per):
     B = res.shape[1]
     flagged = 0
     for blk in prange(blocks):
         flagged += _range(blk * B // blocks, (blk + 1) * B // blocks, spatial, P, N, center, gamma, model, triples,
-                          mu, fmax, fmin, k, centers_all, shapes_all, combos, level, mode, res, per)
+                          mu, fmax, fmin, k, centers_all, shapes_all, combos, level, floor, mode, res, per)
     return flagged
 
 
@@ -671,13 +673,14 @@ _NO_PER = np.zeros((4, 1, 1))
 _NO_TRIPLES = _readonly(np.zeros((1, 3)))
 
 
-def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None):
+def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None, floor=-np.inf):
     """Run a kernel on a flat batch.
 
     Spatial wrench space: ``arrays`` (points (B, m, 3), normals (B, m, 3), center (B, 3),
     torque_scale (B,), friction, max_force, min_force (B, m)) and the EllipsoidCone ``cone`` (terms
     built in the kernel). Otherwise the per-contact terms centers (B, m, k, D) and shapes
-    (B, m, k, D, D).
+    (B, m, k, D, D). ``floor`` (SUMMARY only): force-closure grasps whose d_min is certainly below
+    it get an upper bound of d_min below it (the smallest d1) instead of d_min (see _grasp_summary).
 
     Returns
     -------
@@ -700,7 +703,7 @@ def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None):
     else:
         args = (False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, centers.shape[2],
                 _readonly(np.ascontiguousarray(centers)), _readonly(np.ascontiguousarray(shapes)))
-    args = args + (combos, float(m), mode, res, per)
+    args = args + (combos, float(m), float(floor), mode, res, per)
     if B >= PARALLEL_FROM:
         flagged = _parallel(min(B // 64, 256), *args)
     else:

@@ -570,3 +570,46 @@ def evaluate_ellipsoid(
     if scalings is not None:
         extras["scalings"] = scalings
     return Evaluation(force_closure, d_min, "ellipsoid", options, extras)
+
+
+def screening_scores(points: np.ndarray, normals: np.ndarray, center: np.ndarray, torque_scale: float,
+                     friction: float, max_force: float, cone="paper",
+                     floor: float = -np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """Early-rejection scores for a search loop: (B,) quality and (B,) verdicts as
+    ``evaluate_ellipsoid(grasp, cone, early_rejection=True)`` gives them for the spatial grasps
+    ``points``, ``normals`` (B, m, 3) sharing one reference point ``center`` (3,), torque scale,
+    friction and max force (no min force), without the Grasp checks (the caller guarantees unit
+    normals and finite values). Where the compiled kernel would defer a grasp to the numpy
+    reference (nearly singular matrices, roots at a pole: about 1 in 1,000 planner candidates,
+    each costing milliseconds) its quality is NaN and its verdict False instead.
+
+    ``floor``: a force-closure grasp whose d_min is certainly below it (its smallest d1 is) gets
+    that d1, an upper bound in [d_min, floor), without the d2 roots (about four fifths of the
+    cost); every quality at or above the floor is the exact d_min. A search that keeps only grasps
+    above a floor loses nothing.
+    """
+    cone = resolve_cone(cone)
+    B, m = points.shape[:2]
+    if not (numba_available() and cone.name in _KERNEL_MODELS):
+        grasp = Grasp(points, normals, friction, max_force, 0.0, torque_scale, center)
+        result = evaluate_ellipsoid(grasp, cone, early_rejection=True)
+        return np.asarray(result.quality, dtype=np.float64), np.asarray(result.force_closure)
+    from . import _kernels
+
+    def frozen(array):
+        array = np.ascontiguousarray(array, dtype=np.float64)
+        array.setflags(write=False)
+        return array
+
+    per_contact = np.empty((3, B, m))
+    per_contact[0], per_contact[1], per_contact[2] = friction, max_force, 0.0
+    arrays = (frozen(points), frozen(normals), frozen(np.broadcast_to(center, (B, 3))),
+              frozen(np.full(B, torque_scale)), frozen(per_contact[0]), frozen(per_contact[1]),
+              frozen(per_contact[2]))
+    res, _, flagged = _kernels.run(combinations(m, cone.count), _kernels.SUMMARY, arrays=arrays, cone=cone,
+                                   floor=floor)
+    quality, verdict = res[1], res[0] == 1.0
+    if flagged:
+        deferred = res[2] == 1.0
+        quality[deferred], verdict[deferred] = np.nan, False
+    return quality, verdict
