@@ -63,7 +63,8 @@ def test_antipodal_partners_lie_in_both_cones():
 
 @pytest.mark.parametrize("kwargs, message", [({"fingers": 1}, "fingers"), ({"time_budget": 0.0}, "time_budget"),
                                              ({"friction": -0.1}, "friction"), ({"max_force": np.nan}, "max_force"),
-                                             ({"min_distance": -1.0}, "min_distance"), ({"reach": -0.1}, "reach")])
+                                             ({"min_distance": -1.0}, "min_distance"), ({"reach": -0.1}, "reach"),
+                                             ({"rounds": 0}, "rounds")])
 def test_bad_plan_arguments_name_themselves(kwargs, message):
     with pytest.raises(ValueError, match=message):
         plan_grasps(resolve_object("box"), **kwargs)
@@ -121,3 +122,14 @@ def test_the_reachable_cloud_keeps_to_the_outside_of_a_torus():
     result = plan_grasps(obj, fingers=3, top=1, time_budget=0.2, check=False)
     assert np.all(hull_depth(obj, result.grasps[0].grasp.points) <= 0.01 * extent * (1 + 1e-9))
     assert result.settings["reach"] == 0.01
+
+
+def test_a_fixed_number_of_rounds_gives_the_same_grasps_every_time():
+    obj = resolve_object("cone")
+    runs = [plan_grasps(obj, fingers=3, top=3, rounds=12, seed=4, check=False) for _ in range(2)]
+    assert runs[0].rounds == runs[1].rounds == 12 and runs[0].evaluated == runs[1].evaluated
+    for a, b in zip(runs[0].grasps, runs[1].grasps):
+        np.testing.assert_array_equal(a.grasp.points, b.grasp.points)
+        assert a.quality == b.quality
+    screened = plan_grasps(obj, fingers=3, top=1, rounds=10, seed=4, check=False, screen="single", screen_share=0.6)
+    assert screened.rounds == 10

@@ -104,7 +104,7 @@ def _plan_command(args: argparse.Namespace) -> int:
     obj = resolve_object(args.mesh)
     result = plan_grasps(obj, fingers=args.fingers, top=args.top, time_budget=args.time_budget, friction=args.friction,
                          max_force=args.max_force, cone=args.cone, seed=args.seed, check=not args.no_check,
-                         sides=args.sides, reach=None if args.anywhere else args.reach)
+                         sides=args.sides, reach=None if args.anywhere else args.reach, rounds=args.rounds)
     search = {"seconds": result.seconds, "grasps_scored": result.evaluated, "rounds": result.rounds,
               "restarts": result.settings["restarts"], "check_seconds": result.check_seconds,
               "kernel_load_seconds": result.settings["kernel_load_seconds"]}
@@ -215,6 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--reach", type=float, default=0.01,
                       help="contacts within this share of the object's size of its convex hull (default 0.01)")
     plan.add_argument("--anywhere", action="store_true", help="contacts anywhere on the surface (no --reach)")
+    plan.add_argument("--rounds", type=int, default=None,
+                      help="exactly this many refinement rounds instead of the time budget (reproducible)")
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--format", choices=["table", "json"], default="table")
     plan.set_defaults(run=_plan_command)

@@ -279,17 +279,20 @@ class _Search:
         self.population, self.children, self.fresh, self.niche = population, children, fresh, niche
         self.rounds = self.restarts = 0
 
-    def run(self, score, tuples, values, deadline, patience, candidates, hall_size, restart_cost=0.0):
+    def run(self, score, tuples, values, deadline, patience, candidates, hall_size, restart_cost=0.0, rounds=None):
         """Rounds until ``deadline`` (perf_counter seconds; a restart costs ``restart_cost`` seconds
-        more than a round); after ``patience`` rounds without a
+        more than a round), or exactly ``rounds`` rounds when given; after ``patience`` rounds without a
         0.1 % gain (None: never) the population's best go to a hall and it restarts from
         ``candidates`` new ones. Returns every kept tuple (hall and population) with its score."""
         hall_tuples, hall_values = tuples[:0], values[:0]
-        last, stale, record = 0.0, 0, -np.inf
+        last, stale, record, done = 0.0, 0, -np.inf, 0
         while True:
             now = time.perf_counter()
             restart = patience is not None and stale >= patience
-            if now + 1.5 * last + (restart_cost if restart else 0.0) > deadline:  # it would end past the deadline
+            if rounds is not None:
+                if done >= rounds:
+                    break
+            elif now + 1.5 * last + (restart_cost if restart else 0.0) > deadline:  # it would end past the deadline
                 break
             if restart:  # stuck in one basin: keep its best, start anew
                 keep = _distinct(tuples, values, hall_size, len(self.cloud))
@@ -310,6 +313,7 @@ class _Search:
             kid_values, _ = score(kids, floor)
             tuples, values = np.concatenate([tuples, kids]), np.concatenate([values, kid_values])
             self.rounds += 1
+            done += 1
             top_value = float(np.max(values)) if len(values) else -np.inf
             stale = 0 if top_value > record + 1e-3 * abs(record) else stale + 1
             record = max(record, top_value)
@@ -336,6 +340,7 @@ def plan_grasps(
     screen_share: float = 0.7,
     min_distance: float | None = None,
     reach: float | None = 0.01,
+    rounds: int | None = None,
     check: bool = True,
     sides: int = 6,
 ) -> PlanResult:
@@ -367,6 +372,10 @@ def plan_grasps(
     reach : contacts lie within ``reach`` x the largest extent of the convex hull of the mesh
         (fingertips touch the outside of the object; on the bunny the best grasps found lie within
         1 %, and searching only there finds them within 0.5 s); None: anywhere on the surface.
+    rounds : run exactly this many refinement rounds instead of stopping at the time budget (which
+        is then ignored): the same seed then gives the same grasps on any machine (a time-budgeted
+        plan depends on how many rounds the machine fits in); with ``screen``, ``screen_share`` of
+        them screened.
     check : also compute the polyhedral (qhull) epsilon of the returned grasps, with ``sides``.
 
     Returns
@@ -382,6 +391,8 @@ def plan_grasps(
     children = require_positive_int(children, "children")
     fresh_candidates = require_positive_int(fresh_candidates, "fresh_candidates", minimum=3)
     patience = require_positive_int(patience, "patience")
+    if rounds is not None:
+        rounds = require_positive_int(rounds, "rounds")
     if not 0.0 < screen_share <= 1.0:
         raise ValueError(f"screen_share must be in (0, 1]; got {screen_share!r}.")
     time_budget = require_positive_float(time_budget, "time_budget", "number of seconds")
@@ -411,12 +422,15 @@ def plan_grasps(
     restart_cost = time.perf_counter() - first
     end = start + time_budget - _FINAL_SECONDS  # the search leaves time for the final evaluation
     screen_end = end - (1.0 - screen_share) * time_budget if screen is not score else end
-    tuples, values = search.run(screen, tuples, values, screen_end, patience, candidates, 4 * top, restart_cost)
+    screened_rounds = None if rounds is None else (int(round(screen_share * rounds)) if screen is not score else rounds)
+    tuples, values = search.run(screen, tuples, values, screen_end, patience, candidates, 4 * top, restart_cost,
+                                screened_rounds)
     if screen is not score:  # the best screened grasps, scored and refined by the chosen model
         keep = _distinct(tuples, values, 8 * population, len(cloud))
         tuples = tuples[keep]
         values, _ = score(tuples)
-        tuples, values = search.run(score, tuples, values, end, None, candidates, 4 * top)
+        tuples, values = search.run(score, tuples, values, end, None, candidates, 4 * top,
+                                    rounds=None if rounds is None else rounds - screened_rounds)
     order = _distinct(tuples, values, len(tuples), len(cloud))
     order = order[np.isfinite(values[order])][:200]
     picked = order[_niches(cloud.points[tuples[order]], top, min_distance)]
@@ -435,7 +449,7 @@ def plan_grasps(
     settings = {"fingers": fingers, "top": top, "time_budget": time_budget, "friction": friction,
                 "max_force": max_force, "cone": cone if isinstance(cone, str) else "custom", "seed": seed,
                 "min_distance": min_distance, "reach": reach, "cloud_size": len(cloud), "sides": sides, "screen": screen_name,
-                "restarts": search.restarts, "kernel_load_seconds": start - warm}
+                "restarts": search.restarts, "kernel_load_seconds": start - warm, "fixed_rounds": rounds}
     scored = score.count + (screen.count if screen is not score else 0)
     return PlanResult(planned, scored, search.rounds, seconds, check_seconds, settings)
 
