@@ -133,3 +133,33 @@ def test_a_fixed_number_of_rounds_gives_the_same_grasps_every_time():
         assert a.quality == b.quality
     screened = plan_grasps(obj, fingers=3, top=1, rounds=10, seed=4, check=False, screen="single", screen_share=0.6)
     assert screened.rounds == 10
+
+
+def test_a_reach_that_leaves_too_few_points_names_itself():
+    """A cube whose six faces are dented inwards: only its corners and edges touch the hull, so
+    a zero reach leaves no surface to grasp."""
+    import trimesh
+
+    from ellipgrasp.mesh import mesh_object
+
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    faces, vertices = [], list(corners)
+    for axis in range(3):
+        for side in (-1, 1):
+            centre = np.zeros(3)
+            centre[axis] = 0.7 * side
+            vertices.append(centre)
+            ring = [i for i in range(8) if corners[i, axis] == side]
+            a, b = [k for k in range(3) if k != axis]
+            ring.sort(key=lambda i: np.arctan2(corners[i, b], corners[i, a]))
+            for k in range(4):
+                tri = [len(vertices) - 1, ring[k], ring[(k + 1) % 4]]
+                p = np.array([vertices[i] for i in tri])
+                if np.cross(p[1] - p[0], p[2] - p[0])[axis] * side < 0:  # wind it outwards
+                    tri = tri[::-1]
+                faces.append(tri)
+    obj = mesh_object(trimesh.Trimesh(np.array(vertices), np.array(faces), process=False), "dented cube")
+    assert obj.watertight and obj.mesh.volume > 0
+    with pytest.raises(ValueError, match="reach 0.0 leaves"):
+        plan_grasps(obj, reach=0.0, check=False, time_budget=0.1)
+    assert plan_grasps(obj, fingers=3, top=1, reach=None, check=False, time_budget=0.1).grasps

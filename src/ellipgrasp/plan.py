@@ -71,20 +71,20 @@ class SurfaceCloud:
 
     def __init__(self, obj: MeshObject, size: int, rng: np.random.Generator, reach: float | None = None):
         """``size`` points; with ``reach`` (length units) only points at most that deep inside the
-        hull, drawn until there are ``size`` of them (at most 8 more draws)."""
+        hull, drawn until there are ``size`` of them or 16 x ``size`` points have been drawn (a
+        band that holds less than a 16th of the surface gives fewer points)."""
         points, normals = surface_contacts(obj, size, rng)
         depth = hull_depth(obj, points)
         if reach is not None:
             limit = reach + 1e-9 * float(np.max(obj.mesh.extents))  # points on the hull, to rounding
-            parts, found = [(points, normals, depth)], int(np.sum(depth <= limit))
-            for _ in range(8):
-                if found >= size:
-                    break
-                share = max(found, 1) / sum(len(part[0]) for part in parts)
-                p, n = surface_contacts(obj, int(min(8 * size, 1.1 * (size - found) / share)) + 1, rng)
+            parts, found, drawn = [(points, normals, depth)], int(np.sum(depth <= limit)), size
+            while found < size and drawn < 16 * size:
+                share = max(found, 1) / drawn
+                more = int(min(16 * size - drawn, 1.1 * (size - found) / share)) + 1
+                p, n = surface_contacts(obj, more, rng)
                 d = hull_depth(obj, p)
                 parts.append((p, n, d))
-                found += int(np.sum(d <= limit))
+                found, drawn = found + int(np.sum(d <= limit)), drawn + more
             points, normals, depth = (np.concatenate(arrays) for arrays in zip(*parts))
             keep = np.flatnonzero(depth <= limit)[:size]
             points, normals, depth = points[keep], normals[keep], depth[keep]
@@ -409,6 +409,9 @@ def plan_grasps(
     start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
     rng = np.random.default_rng(seed)
     cloud = SurfaceCloud(obj, cloud_size, rng, None if reach is None else reach * extent)
+    if len(cloud) <= fingers:
+        raise ValueError(f"reach {reach!r} leaves {len(cloud)} surface points near the convex hull, too few for "
+                         f"{fingers} fingers; use a larger reach or None (anywhere).")
     pairs = antipodal_partners(cloud, friction, 100_000, rng)
     score = _Scorer(obj, cloud, friction, max_force, cone, min_distance)
     # optional screening, e.g. by the one-ellipsoid model: 5.6 times faster on bunny candidates, its
