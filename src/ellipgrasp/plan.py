@@ -3,9 +3,9 @@ refinement that moves contacts over the surface to raise d_min, within a time bu
 
 The surface is represented by a cloud of area-weighted points with interpolated inward normals
 (:func:`ellipgrasp.sampling.surface_contacts`) in a k-d tree, by default only those within 1 % of
-the object's size of its convex hull (where fingertips reach, and where the best grasps of a
-non-convex object lie: contacts far out give the longest lever arms); a grasp is m indices into
-the cloud. Candidates are random m-tuples, antipodal-style tuples (pairs whose
+the object's size of its convex hull (where fingertips reach, and where every contact of the best
+bunny grasps found lies: contacts far out have long lever arms); a grasp is m indices into the
+cloud. Candidates are random m-tuples, antipodal-style tuples (pairs whose
 normals oppose within the friction cone) and balanced tuples (the last contact's normal wrench
 nearly cancels the others'). Refinement is a population search: the best distinct
 grasps each spawn children that move one or two contacts by random steps of many sizes (snapped to
@@ -281,7 +281,8 @@ class _Search:
 
     def run(self, score, tuples, values, deadline, patience, candidates, hall_size, restart_cost=0.0, rounds=None):
         """Rounds until ``deadline`` (perf_counter seconds; a restart costs ``restart_cost`` seconds
-        more than a round), or exactly ``rounds`` rounds when given; after ``patience`` rounds without a
+        more than a round, and is skipped near the deadline), or exactly ``rounds`` rounds when given;
+        after ``patience`` rounds without a
         0.1 % gain (None: never) the population's best go to a hall and it restarts from
         ``candidates`` new ones. Returns every kept tuple (hall and population) with its score."""
         hall_tuples, hall_values = tuples[:0], values[:0]
@@ -292,8 +293,10 @@ class _Search:
             if rounds is not None:
                 if done >= rounds:
                     break
-            elif now + 1.5 * last + (restart_cost if restart else 0.0) > deadline:  # it would end past the deadline
+            elif now + 1.5 * last > deadline:  # the next round would end past the deadline
                 break
+            elif restart and now + 1.5 * last + restart_cost > deadline:  # no time to start anew: go on
+                restart = False
             if restart:  # stuck in one basin: keep its best, start anew
                 keep = _distinct(tuples, values, hall_size, len(self.cloud))
                 hall_tuples = np.concatenate([hall_tuples, tuples[keep]])
