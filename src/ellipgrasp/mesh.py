@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import trimesh
@@ -186,15 +186,12 @@ def bunny_path() -> str:
 
 def bunny_object() -> MeshObject:
     """The Stanford bunny of the paper's 3-D study (from the ``paper`` extra)."""
-    obj = load_mesh(bunny_path())
-    return MeshObject(obj.mesh, obj.center, obj.torque_scale, obj.watertight, "Stanford bunny (pybullet_data/bunny.obj)",
-                      obj.units, obj.notes)
+    return replace(load_mesh(bunny_path()), name="Stanford bunny (pybullet_data/bunny.obj)")
 
 
 def demo_object() -> MeshObject:
     """The built-in default shape: a capsule from ``trimesh.creation`` (no downloaded files)."""
-    mesh = trimesh.creation.capsule(height=0.1, radius=0.04, count=[16, 16])
-    return mesh_object(mesh, "capsule (trimesh.creation, r=0.04, h=0.1)")
+    return mesh_object(SHAPES["capsule"](), "capsule (trimesh.creation, r=0.04, h=0.1)")
 
 
 #: Built-in shapes from ``trimesh.creation`` (sizes in metres, about a hand's object).
