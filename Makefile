@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test install browser clean
+.PHONY: demo test fuzz install browser clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,12 @@ browser:
 
 test: $(BIN)/.installed browser
 	$(BIN)/python -m pytest -q
+
+# The long property-test run (over 100,000 examples; about half an hour on 2 cores) and the CLI fuzz
+# of malformed grasp files and meshes; both print their counts per outcome.
+fuzz: $(BIN)/.installed
+	HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_properties.py
+	$(BIN)/python benchmarks/fuzz_cli.py --examples 2000 --meshes 300 --seed 0
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -113,7 +113,7 @@ def test_custom_list_is_used_for_every_contact():
         ([], r"cone must be a non-empty list"),
         ([(1.0, -0.2, 0.5)], r"semi-axes \(tangential, normal\) must be > 0"),
         ([(1.0, np.nan, 0.5)], r"finite"),
-        ([("a", 1, 2)], r"list of \(offset, tangential, normal\) triples of numbers"),
+        ([("a", 1, 2)], r"cone must be an array of real numbers; got"),
         (3.0, r"cone must be one of"),
     ],
 )

@@ -30,7 +30,7 @@ def test_extras_read_as_attributes_and_index_with_batch():
 
 def test_method_options_lists_defaults():
     """method_options reports each method's options and defaults."""
-    assert method_options("polyhedral")["sides"] == 6
+    assert method_options("polyhedral")["sides"] is None  # None: 6 sides for spatial grasps
     assert method_options("ellipsoid")["confocal"] == "exact"
 
 
@@ -43,8 +43,8 @@ def test_method_options_lists_defaults():
         ("ellipsoid", {"space": "torque"}, r"space must be one of 'wrench' \| 'force'; got 'torque'"),
         ("ellipsoid", {"confocal": "approx"}, r"confocal must be one of 'exact' \| 'paper'"),
         ("ellipsoid", {"cone": "triple"}, r"cone must be one of 'paper' \| 'single'"),
-        ("polyhedral", {"sides": 2}, r"sides must be an integer >= 3; got 2"),
-        ("polyhedral", {"sides": 6.5}, r"sides must be an integer >= 3; got 6.5"),
+        ("polyhedral", {"sides": 2}, r"sides must be an integer between 3 and 360; got 2"),
+        ("polyhedral", {"sides": 6.5}, r"sides must be an integer between 3 and 360; got 6.5"),
         ("polyhedral", {"norm": "l2"}, r"norm must be one of 'linf' \| 'l1'; got 'l2'"),
         ("polyhedral", {"test": "qp"}, r"test must be one of 'hull' \| 'lp'"),
     ],

@@ -90,7 +90,7 @@ def test_indexing_and_reshape_keep_values():
         (dict(friction=0.0), r"friction must be > 0"),
         (dict(friction=-0.5), r"friction must be > 0"),
         (dict(friction=np.nan), r"friction must be finite"),
-        (dict(friction="abc"), r"friction must be an array of numbers"),
+        (dict(friction="abc"), r"friction must be an array of real numbers; got strings"),
         (dict(friction=[0.5, 0.5]), r"friction must be broadcastable|broadcastable batch shapes"),
         (dict(max_force=1.0, min_force=1.0), r"max_force must be > min_force"),
         (dict(min_force=-1.0), r"min_force must be >= 0"),
@@ -98,7 +98,7 @@ def test_indexing_and_reshape_keep_values():
         (dict(center=[0.0, 0.0]), r"center must have shape \(\.\.\., 3\)"),
         (dict(tangents=[[1.0, 0, 0]]), r"tangents must have shape \(\.\.\., 3, 3\)"),
         (dict(tangents=[[-1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]]), r"tangents must not be parallel to normals"),
-        (dict(points=[[[0.0, 0, 0]] * 3] * 2, normals=[[N3] * 3]), r"broadcastable batch shapes"),
+        (dict(points=[[[0.0, 0, 0]] * 3] * 2, normals=[[N3] * 3]), r"normals must have a batch shape broadcastable with the others"),
     ],
 )
 def test_bad_input_names_the_argument(kwargs, message):

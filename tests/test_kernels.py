@@ -117,3 +117,23 @@ def test_screening_scores_are_exact_above_the_floor_and_bounds_below():
     n = np.array([[[0.0, 0, -1.0]] * 4])
     q, v = screening_scores(p, n, np.zeros(3), 1.0, 0.5, 5.0)
     assert np.isnan(q[0]) and not v[0]
+
+
+def test_kernels_agree_with_the_reference_on_nearly_flat_grasps():
+    """Nearly collinear contacts (GWS eigenvalue ratios down to rounding): same verdicts, same
+    flat combinations (infinite e) and the same d_min in the kernels as in the numpy reference."""
+    rng = np.random.default_rng(7)
+    for noise in (1e-4, 1e-5, 1e-6, 1e-8, 0.0):
+        for m in (2, 3):
+            axis = rng.normal(size=(300, 1, 3))
+            axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+            t = rng.normal(size=(300, m, 1))
+            p = axis * t + noise * rng.normal(size=(300, m, 3))
+            n = -np.sign(t) * axis + 0.3 * rng.normal(size=(300, m, 3))
+            grasp = Grasp(p, n / np.linalg.norm(n, axis=-1, keepdims=True), 0.8)
+            a, b = evaluate(grasp, kernel="numba"), evaluate(grasp, kernel="numpy")
+            assert np.array_equal(a.force_closure, b.force_closure)
+            assert np.array_equal(np.isfinite(a.combination_e), np.isfinite(b.combination_e))
+            np.testing.assert_allclose(a.d_min, b.d_min, rtol=1e-6, atol=1e-9)
+            if m == 2:
+                assert not np.any(a.force_closure)  # two hard contacts: never force closure

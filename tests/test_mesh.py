@@ -110,3 +110,145 @@ def test_resolve_object_names_and_bad_names():
         assert obj.watertight and obj.units == "metres"
     with pytest.raises(ValueError, match="mesh must be a mesh file, 'bunny' or one of"):
         resolve_object("no-such-shape")
+
+
+BOX_OBJ = "".join(f"v {x} {y} {z}\n" for x in (0, 1) for y in (0, 1) for z in (0, 1)) + (
+    "f 1 3 4\nf 1 4 2\nf 5 6 8\nf 5 8 7\nf 1 2 6\nf 1 6 5\nf 3 7 8\nf 3 8 4\nf 1 5 7\nf 1 7 3\nf 2 4 8\nf 2 8 6\n")
+
+
+@pytest.mark.parametrize("ext", ["stl", "obj", "ply", "glb", "off", "gltf"])
+def test_random_bytes_are_a_value_error_naming_the_file(tmp_path, ext):
+    """Random bytes under each mesh extension: ValueError naming the file, never ImportError."""
+    path = tmp_path / f"noise.{ext}"
+    path.write_bytes(np.random.default_rng(7).bytes(3000))
+    with pytest.raises(ValueError, match=r"mesh must be a readable mesh file.*noise\." + ext):
+        load_mesh(path)
+
+
+@pytest.mark.parametrize(
+    "name, content, message",
+    [
+        ("empty.stl", b"", r"empty.stl' is empty"),
+        ("text.stl", b"hello world\nthis is text\n",
+         r"is neither a binary STL \(84 \+ 50 bytes per triangle; it has 25 bytes\) nor an ASCII STL"),
+        ("obj.stl", BOX_OBJ.encode(), r"is neither a binary STL"),
+        ("part.xyz123", b"abc",
+         r"\(\.obj, \.stl, \.ply, \.glb, \.gltf, \.off\); '.*part.xyz123' has the extension \.xyz123"),
+        ("part", BOX_OBJ.encode(), r"has no extension"),
+        ("text.gltf", b"hello", r"is not glTF \(JSON text\)"),
+        ("point.obj", b"v 0 0 0\n", r"with faces; '.*point.obj' holds none"),
+        ("nan.obj", BOX_OBJ.replace("v 1 1 1", "v nan 1 1").encode(), r"must have finite vertex coordinates"),
+        ("inf.obj", BOX_OBJ.replace("v 1 1 1", "v -inf 1 1").encode(), r"must have finite vertex coordinates"),
+        ("huge.obj", BOX_OBJ.replace("v 1 1 1", "v 1e200 1 1").encode(), r"coordinates of at most 1e\+12 in magnitude"),
+        ("line.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", r"must have faces with area; all its faces are degenerate"),
+        ("index.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                      b"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+         r"must have faces that index its 3 vertices; got indices from 0 to 7"),
+    ],
+)
+def test_malformed_mesh_files_raise_value_error(tmp_path, name, content, message):
+    """Empty, renamed, unknown, degenerate, NaN, huge and badly indexed meshes: ValueError."""
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=message):
+        load_mesh(path)
+
+
+def test_truncated_binary_stl_and_folders(tmp_path):
+    """A cut binary STL says what its header counts; a folder is not a mesh file."""
+    data = trimesh.creation.box().export(file_type="stl")
+    (tmp_path / "cut.stl").write_bytes(data[:300])
+    with pytest.raises(ValueError, match=r"it has 300 bytes, its header counts 12\) nor an ASCII STL"):
+        load_mesh(tmp_path / "cut.stl")
+    (tmp_path / "folder.stl").mkdir()
+    with pytest.raises(ValueError, match="which is a folder or not a regular file"):
+        load_mesh(tmp_path / "folder.stl")
+
+
+def test_non_utf8_text_mesh_loads_as_latin1(tmp_path):
+    """An OBJ with a Latin-1 comment loads (trimesh would need charset_normalizer for it)."""
+    path = tmp_path / "cafe.obj"
+    path.write_bytes("# caf\xe9\n".encode("latin-1") + BOX_OBJ.encode())
+    obj = load_mesh(path)
+    assert len(obj.mesh.faces) == 12 and obj.watertight
+
+
+@pytest.mark.parametrize("file_type", ["stl", "stl_ascii", "obj", "ply", "glb", "off"])
+def test_every_format_roundtrips(tmp_path, file_type):
+    """A box written in each format loads with the same torque scale."""
+    mesh = trimesh.creation.box(extents=[1.0, 2.0, 3.0])
+    path = tmp_path / f"box.{file_type.split('_')[0]}"
+    data = mesh.export(file_type=file_type)
+    path.write_bytes(data.encode() if isinstance(data, str) else data)
+    obj = load_mesh(path)
+    assert obj.torque_scale == pytest.approx(1.0 / np.linalg.norm([0.5, 1.0, 1.5])) and len(obj.mesh.faces) == 12
+
+
+def test_size_and_face_limits_are_checked(tmp_path, monkeypatch):
+    """Files over MAX_MESH_BYTES and meshes over MAX_MESH_FACES faces are refused with the limit."""
+    import ellipgrasp.mesh as mesh_module
+
+    box = trimesh.creation.box()
+    (tmp_path / "box.stl").write_bytes(box.export(file_type="stl"))
+    (tmp_path / "box.obj").write_text(BOX_OBJ)
+    (tmp_path / "box.ply").write_bytes(box.export(file_type="ply"))
+    monkeypatch.setattr(mesh_module, "MAX_MESH_BYTES", 100)
+    with pytest.raises(ValueError, match=r"has 684 bytes; at most 100 are read \(MAX_MESH_BYTES\)"):
+        load_mesh(tmp_path / "box.stl")
+    monkeypatch.setattr(mesh_module, "MAX_MESH_BYTES", 1 << 30)
+    monkeypatch.setattr(mesh_module, "MAX_MESH_FACES", 5)
+    for name in ("box.stl", "box.obj", "box.ply"):  # binary STL and PLY headers before loading, OBJ after
+        with pytest.raises(ValueError, match=r"has 12 faces; at most 5 are read \(MAX_MESH_FACES\)"):
+            load_mesh(tmp_path / name)
+
+
+@pytest.mark.parametrize(
+    "raised, message",
+    [
+        (MemoryError(), r"'.*box.obj' is too large to load into memory"),
+        (IndexError("index 9 is out of bounds"), r"could not read '.*box.obj' as OBJ: IndexError: index 9 is out of bounds"),
+        (KeyError("buffers"), r"as OBJ: KeyError: 'buffers'"),
+    ],
+)
+def test_errors_inside_trimesh_become_value_errors(tmp_path, monkeypatch, raised, message):
+    """MemoryError and any other exception from trimesh's loader: ValueError naming the file."""
+    def fail(*args, **kwargs):
+        raise raised
+
+    (tmp_path / "box.obj").write_text(BOX_OBJ)
+    monkeypatch.setattr(trimesh, "load", fail)
+    with pytest.raises(ValueError, match=message):
+        load_mesh(tmp_path / "box.obj")
+
+
+def test_import_error_of_a_binary_format_is_a_value_error(tmp_path, monkeypatch):
+    """trimesh's charset_normalizer import for a binary format: ValueError, not ImportError."""
+    def fail(*args, **kwargs):
+        raise ModuleNotFoundError("No module named 'charset_normalizer'")
+
+    (tmp_path / "box.glb").write_bytes(trimesh.creation.box().export(file_type="glb"))
+    monkeypatch.setattr(trimesh, "load", fail)
+    with pytest.raises(ValueError, match=r"'.*box.glb' is neither GLB data nor UTF-8 text"):
+        load_mesh(tmp_path / "box.glb")
+
+
+def test_mesh_object_refuses_bad_indices_and_huge_coordinates():
+    """mesh_object checks what a Trimesh built in Python may hold."""
+    vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    with pytest.raises(ValueError, match="must have faces that index its 4 vertices; got indices from 0 to 9"):
+        mesh_object(trimesh.Trimesh(vertices, [[0, 1, 9]], process=False), "bad")
+    with pytest.raises(ValueError, match=r"mesh big must have coordinates of at most 1e\+12"):
+        mesh_object(trimesh.Trimesh(np.array(vertices) * 1e13, [[0, 1, 2], [0, 1, 3]], process=False), "big")
+
+
+def test_resolve_object_paths_and_names(tmp_path):
+    """Built-in names resolve; a missing path with an extension or a folder gets load_mesh's error."""
+    from ellipgrasp.mesh import resolve_object
+
+    assert resolve_object("box").name == "box (trimesh.creation)"
+    with pytest.raises(ValueError, match="'part.stl', which does not exist"):
+        resolve_object("part.stl")
+    with pytest.raises(ValueError, match="which is a folder or not a regular file"):
+        resolve_object(str(tmp_path))
+    with pytest.raises(ValueError, match="mesh must be a mesh file, 'bunny' or one of"):
+        resolve_object("teapot")

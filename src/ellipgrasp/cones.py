@@ -15,7 +15,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ._validate import as_float_array
 from .grasp import Grasp
+
+#: Most ellipsoids a custom cone model may list (each multiplies the k^m combinations).
+MAX_CUSTOM_ELLIPSOIDS = 16
 
 CONE_NAMES = ("paper", "single", "tight")
 
@@ -26,6 +30,7 @@ CONE_NAMES = ("paper", "single", "tight")
 #: under the size bounds c <= max_force, a <= 1.5 friction max_force (larger ellipsoids make the
 #: Minkowski sums of the method loose); derived with scipy's Nelder-Mead on the radius profile.
 TIGHT_TRIPLES = ((1.3768, 0.9463, 1.0), (0.6984, 1.5, 0.3016))
+_CONE_EXPECTED = "cone must be one of 'paper' | 'single' | 'tight' | a list of (offset, tangential, normal) triples; got"
 
 
 @dataclass(frozen=True)
@@ -45,7 +50,7 @@ class EllipsoidCone:
 
     def __post_init__(self) -> None:
         if self.name not in CONE_NAMES + ("custom",):
-            raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {self.name!r}.")
+            raise ValueError(f"{_CONE_EXPECTED} {self.name!r}.")
         if self.name == "custom":
             triples = np.asarray(self.ellipsoids, dtype=np.float64) if len(self.ellipsoids) else np.zeros((0, 3))
             if triples.ndim != 2 or triples.shape[1] != 3 or len(triples) == 0:
@@ -128,15 +133,16 @@ def resolve_cone(cone: Any) -> EllipsoidCone:
         return cone
     if isinstance(cone, str):
         if cone not in CONE_NAMES:
-            raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {cone!r}.")
+            raise ValueError(f"{_CONE_EXPECTED} {cone!r}.")
         return _named_cone(cone)
     if isinstance(cone, Sequence) or isinstance(cone, np.ndarray):
-        try:
-            triples = tuple(tuple(float(x) for x in row) for row in cone)
-        except (TypeError, ValueError):
-            raise ValueError("cone must be a list of (offset, tangential, normal) triples of numbers.") from None
-        return EllipsoidCone("custom", triples)
-    raise ValueError(f"cone must be one of 'paper' | 'single' | a list of (offset, tangential, normal); got {type(cone).__name__}.")
+        array = as_float_array(cone, "cone")
+        if array.ndim != 2 or array.shape[1] != 3 or len(array) == 0:
+            raise ValueError(f"cone must be a non-empty list of (offset, tangential, normal) triples; got shape {array.shape}.")
+        if len(array) > MAX_CUSTOM_ELLIPSOIDS:
+            raise ValueError(f"cone must list at most {MAX_CUSTOM_ELLIPSOIDS} ellipsoids; got {len(array)}.")
+        return EllipsoidCone("custom", tuple(tuple(float(x) for x in row) for row in array))
+    raise ValueError(f"{_CONE_EXPECTED} {type(cone).__name__}.")
 
 
 def model_fit(cone: Any, friction: float = 0.5, max_force: float = 1.0, samples: int = 20001) -> dict:

@@ -16,11 +16,14 @@ from ._validate import as_float_array, broadcast_or_raise, require_finite
 
 #: Normals whose length differs from 1 by more than this are rejected rather than renormalised.
 NORMAL_LENGTH_TOLERANCE = 1e-6
+#: Largest friction coefficient accepted (larger ones only overflow the cone models).
+MAX_FRICTION = 1e6
 
 
 def _unit_rows(vectors: np.ndarray, name: str) -> np.ndarray:
     """Renormalise near-unit vectors on the last axis; reject zero or far-from-unit ones."""
-    length = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    with np.errstate(over="ignore"):
+        length = np.linalg.norm(vectors, axis=-1, keepdims=True)
     if np.any(length == 0.0):
         raise ValueError(f"{name} must be non-zero vectors; got a zero vector.")
     if np.any(np.abs(length - 1.0) > NORMAL_LENGTH_TOLERANCE):
@@ -134,20 +137,17 @@ class Grasp:
                 raise ValueError(f"tangents must have shape (..., {m}, 3); got {t1.shape}.")
             require_finite(t1, "tangents")
 
-        try:
-            batch = np.broadcast_shapes(
-                points.shape[:-2],
-                normals.shape[:-2],
-                *(a.shape[:-1] if a.ndim else () for a in extras.values()),
-                gamma.shape,
-                ref.shape[:-1],
-                () if t1 is None else t1.shape[:-2],
-            )
-        except ValueError:
-            raise ValueError(
-                "points, normals, friction, max_force, min_force, torque_scale, center and tangents must have "
-                f"broadcastable batch shapes; got points {points.shape}, normals {normals.shape}."
-            ) from None
+        leading = [("points", points.shape[:-2]), ("normals", normals.shape[:-2])]
+        leading += [(name, a.shape[:-1] if a.ndim else ()) for name, a in extras.items()]
+        leading += [("torque_scale", gamma.shape), ("center", ref.shape[:-1])]
+        leading += [] if t1 is None else [("tangents", t1.shape[:-2])]
+        batch = ()
+        for name, shape in leading:  # the first argument that does not fit is the one named
+            try:
+                batch = np.broadcast_shapes(batch, shape)
+            except ValueError:
+                raise ValueError(f"{name} must have a batch shape broadcastable with the others' {batch}; got "
+                                 f"{shape} (its full shape: per-contact values end in m = {m}).") from None
 
         points = broadcast_or_raise(points, batch + (m, dim), "points", "shape")
         normals = _unit_rows(broadcast_or_raise(normals, batch + (m, dim), "normals", "shape"), "normals")
@@ -156,6 +156,9 @@ class Grasp:
         }
         if np.any(per_contact["friction"] <= 0.0):
             raise ValueError("friction must be > 0; got a value <= 0.")
+        if np.any(per_contact["friction"] > MAX_FRICTION):
+            raise ValueError(f"friction must be <= {MAX_FRICTION:g} (a cone of half-angle 90 degrees to within 1e-6 rad); "
+                             f"got {float(np.max(per_contact['friction'])):.3g}.")
         if np.any(per_contact["min_force"] < 0.0):
             raise ValueError("min_force must be >= 0; got a negative value.")
         if np.any(per_contact["max_force"] <= per_contact["min_force"]):
@@ -164,6 +167,11 @@ class Grasp:
         if np.any(gamma <= 0.0):
             raise ValueError("torque_scale must be > 0; got a value <= 0.")
         ref = broadcast_or_raise(ref, batch + (dim,), "center", "shape")
+        with np.errstate(over="ignore", invalid="ignore"):
+            arm = (points - ref[..., None, :]) * gamma[..., None, None]
+        if not np.all(np.isfinite(arm)):
+            raise ValueError("points, center and torque_scale must keep torque_scale * (points - center) within "
+                             "float64's range (|x| < 1.8e308); got an overflow.")
 
         if dim == 3:
             if t1 is None:
@@ -224,6 +232,24 @@ class Grasp:
             t2 = np.cross(self.normals, self.tangents)
             return np.stack([self.tangents, t2, self.normals], axis=-1)
         return np.stack([self.tangents, self.normals], axis=-1)
+
+    def with_forces(self, max_force: Any = None, min_force: Any = None) -> "Grasp":
+        """The same contacts with other normal-force bounds (validated like the constructor's)."""
+        planar = self.dim == 2
+        return Grasp(self.points, self.normals, self.friction,
+                     self.max_force if max_force is None else max_force,
+                     self.min_force if min_force is None else min_force,
+                     self.torque_scale, self.center, None if planar else self.tangents)
+
+    def _replace(self, **arrays: np.ndarray) -> "Grasp":
+        """The same grasp with some stored arrays replaced by already valid ones of the same shapes
+        (no re-validation: for internal changes of units)."""
+        new = self._map(lambda a, tail: a)
+        for name, value in arrays.items():
+            value = np.array(value, dtype=np.float64, order="C")
+            value.setflags(write=False)
+            object.__setattr__(new, name, value)
+        return new
 
     def reshape(self, *shape: int) -> "Grasp":
         """The same grasps with another batch shape."""

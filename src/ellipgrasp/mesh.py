@@ -7,6 +7,8 @@ vertex), and trimesh's outward face normals are flipped into inward contact norm
 
 from __future__ import annotations
 
+import io
+import json
 import os
 import warnings
 from dataclasses import dataclass, replace
@@ -65,18 +67,38 @@ def guess_units(extent: float) -> str:
     return unit
 
 
+#: Largest vertex coordinate magnitude accepted: an object a hand grasps spans at most thousands of
+#: units (UNIT_RANGES), and far beyond, areas and volumes overflow float64.
+MAX_COORDINATE = 1e12
+
+
+def check_geometry(mesh: trimesh.Trimesh, name: str = "mesh") -> None:
+    """ValueError naming the mesh unless it is a Trimesh with faces, finite vertices of at most
+    MAX_COORDINATE in magnitude, and faces that index its vertices."""
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ValueError("mesh must be a trimesh.Trimesh with at least one face.")
+    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    if not np.all(np.isfinite(vertices)):
+        raise ValueError(f"mesh {name} must have finite vertex coordinates; it has NaN or infinite ones.")
+    largest = float(np.max(np.abs(vertices))) if len(vertices) else 0.0
+    if largest > MAX_COORDINATE:
+        raise ValueError(f"mesh {name} must have coordinates of at most {MAX_COORDINATE:g} in magnitude "
+                         f"(MAX_COORDINATE); got {largest:.3g}.")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise ValueError(f"mesh {name} must have faces that index its {len(vertices)} vertices; got indices "
+                         f"from {faces.min()} to {faces.max()}.")
+
+
 def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
     """Check a trimesh mesh and wrap it with its reference point and torque scale.
 
-    Checks: finite vertices and at least one face with area; degenerate (zero-area) faces removed;
-    a watertight mesh wound inside out (negative volume) is inverted so that face normals point
+    Checks (:func:`check_geometry`): finite vertices of at most MAX_COORDINATE in magnitude, faces
+    that index them, and at least one face with area; degenerate (zero-area) faces removed; a
+    watertight mesh wound inside out (negative volume) is inverted so that face normals point
     outwards (contact normals are their opposites); units guessed from the size. A mesh that is not
     watertight has no centre of mass, so the centroid of its convex hull is used, with a warning.
     """
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ValueError("mesh must be a trimesh.Trimesh with at least one face.")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise ValueError(f"mesh {name} must have finite vertex coordinates; it has NaN or infinite ones.")
+    check_geometry(mesh, name)
     notes = []
     keep = mesh.area_faces > 1e-14 * float(mesh.area_faces.max())
     if not np.all(keep):
@@ -108,18 +130,140 @@ def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
     return MeshObject(mesh, center, 1.0 / radius, watertight, name, units, tuple(notes))
 
 
-def load_mesh(path: str | os.PathLike) -> MeshObject:
-    """Load any mesh file trimesh reads (OBJ, STL, PLY, GLB, ...), merged into one mesh."""
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise ValueError(f"mesh must be a readable mesh file; got {path!r}, which does not exist.")
+#: Mesh formats :func:`load_mesh` reads (trimesh's loaders; archives and point or 2-D formats excluded).
+MESH_FORMATS = ("obj", "stl", "ply", "glb", "gltf", "off")
+#: Formats that may be text (trimesh decodes non-UTF-8 text with charset_normalizer, which is not a
+#: dependency: such files are read as Latin-1 instead).
+TEXT_FORMATS = ("obj", "stl", "off")
+#: Largest mesh file read (bytes), checked before loading.
+MAX_MESH_BYTES = 1 << 30
+#: Most faces a mesh may have (checked from a binary STL or PLY header before loading, else after).
+MAX_MESH_FACES = 5_000_000
+
+
+def _too_many_faces(count: int, path: str) -> None:
+    """ValueError when ``count`` faces exceed MAX_MESH_FACES."""
+    if count > MAX_MESH_FACES:
+        raise ValueError(f"mesh {path!r} has {count:,} faces; at most {MAX_MESH_FACES:,} are read (MAX_MESH_FACES).")
+
+
+def _check_stl(path: str, size: int) -> None:
+    """ValueError unless the STL is binary (84 + 50 n bytes for the n triangles its header counts) or
+    starts as ASCII STL (``solid``); the face count of a binary one is checked."""
+    with open(path, "rb") as handle:
+        head = handle.read(84)
+    if size >= 84:
+        count = int.from_bytes(head[80:84], "little")
+        if size == 84 + 50 * count:
+            return _too_many_faces(count, path)
+    if head.lstrip()[:5].lower() != b"solid":
+        counted = f", its header counts {int.from_bytes(head[80:84], 'little'):,}" if size >= 84 else ""
+        raise ValueError(f"mesh must be a readable mesh file; {path!r} is neither a binary STL (84 + 50 bytes per "
+                         f"triangle; it has {size:,} bytes{counted}) nor an ASCII STL (starting 'solid').")
+
+
+def _check_ply(path: str) -> None:
+    """ValueError when a PLY header counts more than MAX_MESH_FACES faces."""
+    with open(path, "rb") as handle:
+        head = handle.read(4096)
+    for line in head.split(b"end_header")[0].splitlines():
+        words = line.split()
+        if len(words) == 3 and words[:2] == [b"element", b"face"] and words[2].isdigit():
+            _too_many_faces(int(words[2]), path)
+
+
+def _check_gltf(path: str) -> None:
+    """ValueError unless a glTF file is a JSON object (trimesh reports other text as a missing file)."""
     try:
-        loaded = trimesh.load(path, force="mesh")
-    except Exception as error:  # trimesh raises many kinds
-        raise ValueError(f"mesh must be a readable mesh file; could not read {path!r}: {error}") from None
+        with open(path, "rb") as handle:
+            data = json.loads(handle.read().decode("utf-8-sig"))
+    except (ValueError, RecursionError) as error:
+        raise ValueError(f"mesh must be a readable mesh file; {path!r} is not glTF (JSON text): "
+                         f"{_first_line(error)}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"mesh must be a readable mesh file; {path!r} is not glTF (a JSON object).")
+
+
+def _file_format(path: str) -> str:
+    """The format of a mesh file from its extension, after checks of the file (exists, a file, not
+    too large, a consistent STL or PLY header); ValueError naming the path otherwise."""
+    if not os.path.exists(path):
+        raise ValueError(f"mesh must be a readable mesh file; got {path!r}, which does not exist.")
+    if not os.path.isfile(path):
+        raise ValueError(f"mesh must be a readable mesh file; got {path!r}, which is a folder or not a regular file.")
+    kind = os.path.splitext(path)[1].lower().lstrip(".")
+    if kind not in MESH_FORMATS:
+        raise ValueError(f"mesh must be a readable mesh file ({', '.join(f'.{f}' for f in MESH_FORMATS)}); {path!r} "
+                         f"has {'the extension .' + kind if kind else 'no extension'}.")
+    size = os.path.getsize(path)
+    if size == 0:
+        raise ValueError(f"mesh must be a readable mesh file; {path!r} is empty.")
+    if size > MAX_MESH_BYTES:
+        raise ValueError(f"mesh {path!r} has {size:,} bytes; at most {MAX_MESH_BYTES:,} are read (MAX_MESH_BYTES).")
+    if kind == "stl":
+        _check_stl(path, size)
+    elif kind == "ply":
+        _check_ply(path)
+    elif kind == "gltf":
+        _check_gltf(path)
+    return kind
+
+
+def _trimesh_load(path: str, kind: str):
+    """trimesh.load without processing (NaN vertices stay visible); non-UTF-8 text is read as
+    Latin-1; None when a binary format's loader wanted text."""
+    try:
+        return trimesh.load(path, file_type=kind, force="mesh", process=False)
+    except ImportError:  # trimesh's fallback for non-UTF-8 text imports charset_normalizer
+        if kind not in TEXT_FORMATS:
+            return None
+        with open(path, "rb") as handle:
+            text = handle.read().decode("latin-1").encode("utf-8")
+        return trimesh.load(io.BytesIO(text), file_type=kind, force="mesh", process=False)
+
+
+def _read_mesh(path: str, kind: str) -> trimesh.Trimesh:
+    """The mesh of a file, unprocessed; every failure is a ValueError naming the path."""
+    try:
+        loaded = _trimesh_load(path, kind)
+    except MemoryError:
+        raise ValueError(f"mesh {path!r} is too large to load into memory.") from None
+    except Exception as error:  # trimesh's loaders raise many kinds
+        raise ValueError(f"mesh must be a readable mesh file; could not read {path!r} as {kind.upper()}: "
+                         f"{_first_line(error)}") from None
+    if loaded is None:
+        raise ValueError(f"mesh must be a readable mesh file; {path!r} is neither {kind.upper()} data nor UTF-8 text.")
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise ValueError(f"mesh must be a readable mesh file with faces; {path!r} holds none.")
-    return mesh_object(loaded, os.path.basename(path))
+    _too_many_faces(len(loaded.faces), path)
+    return loaded
+
+
+def _first_line(error: BaseException, limit: int = 160) -> str:
+    """The first line of an exception's message (or its type), cut to ``limit`` characters."""
+    lines = str(error).strip().splitlines()
+    text = lines[0] if lines else ""
+    if not isinstance(error, ValueError) or not text:  # e.g. KeyError('x'): the type says more
+        text = f"{type(error).__name__}{': ' + text if text else ''}"
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def load_mesh(path: str | os.PathLike) -> MeshObject:
+    """Load a mesh file (OBJ, STL, PLY, GLB, glTF, OFF), merged into one mesh.
+
+    Raises ValueError naming the path for a missing file, a folder, an unknown extension, an empty,
+    garbage or truncated file, a file over MAX_MESH_BYTES or a mesh over MAX_MESH_FACES faces,
+    NaN or infinite vertices, and the meshes :func:`mesh_object` refuses; never trimesh's own errors.
+    """
+    path = os.fspath(path)
+    kind = _file_format(path)
+    loaded = _read_mesh(path, kind)
+    check_geometry(loaded, repr(path))  # before processing, which drops NaN vertices silently
+    try:
+        loaded.process()  # what trimesh.load does by default: merge duplicate vertices
+        return mesh_object(loaded, os.path.basename(path))
+    except MemoryError:
+        raise ValueError(f"mesh {path!r} is too large to check in memory.") from None
 
 
 def distinct_choices(rng: np.random.Generator, population: int, size: int, count: int) -> np.ndarray:
@@ -207,7 +351,8 @@ SHAPES = {
 
 def resolve_object(spec: str) -> MeshObject:
     """A mesh file path, ``"bunny"`` (the paper extra's Stanford bunny) or a built-in shape name
-    (:data:`SHAPES`)."""
+    (:data:`SHAPES`); a file of that name comes first, a folder or a missing path with an extension
+    is :func:`load_mesh`'s error."""
     spec = os.fspath(spec)
     if os.path.isfile(spec):
         return load_mesh(spec)
@@ -215,5 +360,7 @@ def resolve_object(spec: str) -> MeshObject:
         return bunny_object()
     if spec in SHAPES:
         return mesh_object(SHAPES[spec](), f"{spec} (trimesh.creation)")
+    if os.path.exists(spec) or os.path.splitext(spec)[1] or os.sep in spec:  # a path: load_mesh says what is wrong
+        return load_mesh(spec)
     raise ValueError(f"mesh must be a mesh file, 'bunny' or one of {', '.join(SHAPES)}; got {spec!r}, "
                      "which is none of them.")

@@ -19,11 +19,12 @@ import itertools
 
 import numpy as np
 
-from .._validate import require_choice
+from .._validate import require_bool, require_choice
 from ..cones import EllipsoidCone, contact_ellipsoids, resolve_cone
 from ..evaluation import Evaluation
 from ..grasp import Grasp
 from ..wrench import grasp_maps
+from ..units import unit_free
 from ._roots import confocal_gap, ellipsoid_distance
 from ._scaling import search_scalings
 
@@ -32,6 +33,8 @@ CONFOCAL_ROOTS = ("exact", "paper")
 FLAT_TOLERANCE = 1e-10
 #: Grasp-combination-entries per chunk of the batched computation (bounds the memory).
 _CHUNK_ENTRIES = 2_000_000
+#: Most combinations k^m a grasp may have (e.g. 16 contacts with the paper's two ellipsoids).
+MAX_COMBINATIONS = 65_536
 
 
 @functools.lru_cache(maxsize=64)
@@ -48,6 +51,10 @@ def combinations(contact_count: int, ellipsoid_count: int) -> np.ndarray:
     The order is lexicographic, so combination 0 uses every contact's first ellipsoid (the
     paper model's side ellipsoid S1, the most selective one, tried first for early rejection).
     """
+    if int(ellipsoid_count) ** int(contact_count) > MAX_COMBINATIONS:
+        raise ValueError(f"cone: {contact_count} contacts with {ellipsoid_count} ellipsoids each give "
+                         f"{ellipsoid_count}^{contact_count} combinations; at most {MAX_COMBINATIONS:,} "
+                         f"(use fewer contacts or cone='single').")
     return _combinations(int(contact_count), int(ellipsoid_count))
 
 
@@ -112,8 +119,15 @@ def solve_symmetric(S: np.ndarray, c: np.ndarray) -> np.ndarray:
     batch is singular (a flat combination)."""
     try:
         return np.linalg.solve(S, c[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        return (np.linalg.pinv(S, hermitian=True) @ c[..., None])[..., 0]
+    except np.linalg.LinAlgError:  # one at a time, so a singular matrix does not change the others' answers
+        flat_S, flat_c = S.reshape((-1,) + S.shape[-2:]), c.reshape((-1, c.shape[-1]))
+        out = np.empty(flat_c.shape)
+        for i in range(len(flat_c)):
+            try:
+                out[i] = np.linalg.solve(flat_S[i], flat_c[i])
+            except np.linalg.LinAlgError:
+                out[i] = np.linalg.pinv(flat_S[i], hermitian=True) @ flat_c[i]
+        return out.reshape(c.shape)
 
 
 def _signed_from_terms(lam, g, flat, g_null2, e_range, level):
@@ -261,19 +275,21 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = 100, to
     beta = np.full(shapes.shape[:-2], 1.0 / m)
     best_phi = np.full(shapes.shape[:-3], -np.inf)
     best_beta = beta.copy()
+    done = np.zeros(best_phi.shape, dtype=bool)
     for _ in range(iterations):
         x = solve_symmetric(np.sum(shapes / beta[..., None, None], axis=-3), c)
         phi = np.einsum("...D,...D->...", c, x)
-        gain = phi - best_phi
+        gain = np.where(done, 0.0, phi - best_phi)
         better = gain > 0.0
         best_beta = np.where(better[..., None], beta, best_beta)
         best_phi = np.where(better, phi, best_phi)
-        if np.all(gain <= tol * np.abs(best_phi)):
+        done |= gain <= tol * np.abs(best_phi)  # per grasp, so a grasp's answer does not depend on its batch
+        if np.all(done):
             break
         size = np.sqrt(np.maximum(np.einsum("...D,...mDE,...E->...m", x, shapes, x), 0.0))
         total = size.sum(axis=-1, keepdims=True)
         target = np.where(total > 0.0, np.maximum(size, 1e-6 * total) / np.where(total > 0.0, total, 1.0), beta)
-        beta = 0.5 * (beta + target)  # damped: the plain fixed-point map can oscillate
+        beta = np.where(done[..., None], beta, 0.5 * (beta + target))  # damped: the plain map can oscillate
     return best_beta, best_phi, np.sum(shapes / best_beta[..., None, None], axis=-3)
 
 
@@ -289,6 +305,20 @@ def best_scalings(grasp: Grasp, cone, space: str = "wrench", weights: str = "uni
     m = flat.contact_count
     combos = combinations(m, cone.count)
     centers, shapes = contact_terms(flat, cone, space)
+    # a scaled max force stays above min_force (by a relative 1e-6, so the scaled model is a valid cone)
+    lowest = np.minimum(1.0, flat.min_force / flat.max_force * (1.0 + 1e-6))
+    D = centers.shape[-1]
+    chunk = max(1, _CHUNK_ENTRIES // (len(combos) * m * D * D))
+    t = np.empty((flat.size, m))
+    for start in range(0, flat.size, chunk):
+        part = slice(start, min(flat.size, start + chunk))
+        t[part] = _scalings_chunk(centers[part], shapes[part], combos, weights, rounds, lowest[part])
+    return t.reshape(grasp.batch_shape + (m,))
+
+
+def _scalings_chunk(centers, shapes, combos, weights, rounds, lowest):
+    """:func:`best_scalings` for one chunk of flat grasps: centres (B, m, k, D), shapes (B, m, k, D, D)."""
+    m = combos.shape[1]
     idx = np.arange(m)
     C, M = centers[:, idx, combos], shapes[:, idx, combos]  # (B, J, m, D), (B, J, m, D, D)
 
@@ -300,9 +330,7 @@ def best_scalings(grasp: Grasp, cone, space: str = "wrench", weights: str = "uni
         x = solve_symmetric(Mt.sum(axis=2), c)
         return (np.einsum("bjD,bjD->bj", c, x) / m).max(axis=1)
 
-    lowest = np.where(flat.max_force > 0.0, flat.min_force / flat.max_force, 1.0)
-    t = search_scalings(objective, flat.size, m, rounds, lowest)
-    return t.reshape(grasp.batch_shape + (m,))
+    return search_scalings(objective, len(centers), m, rounds, lowest)
 
 
 def _weighted_ellipsoids(centers: np.ndarray, shapes: np.ndarray, combos: np.ndarray, weights: str):
@@ -461,6 +489,19 @@ def _use_numba(kernel: str, confocal: str) -> bool:
     return kernel == "numba" or (kernel == "auto" and confocal == "exact" and numba_available())
 
 
+def _cone_in_units(options: dict, force_scale: float) -> dict | None:
+    """A custom cone's triples (absolute force units) divided by the force scale; None for the
+    named models (they scale with each contact's max_force)."""
+    cone = resolve_cone(options.get("cone", "paper"))
+    if cone.name != "custom":
+        return None
+    scaled = tuple(tuple(x / force_scale for x in triple) for triple in cone.ellipsoids)
+    return {**options, "cone": EllipsoidCone("custom", scaled)}
+
+
+@unit_free(force_extras=("d1", "d2", "d_min", "distance", "combination_d1", "combination_d2",
+                         "combination_distance", "refined_quality"), scale_options=_cone_in_units,
+           show_option=lambda key, cone: [list(t) for t in resolve_cone(cone).ellipsoids])
 def evaluate_ellipsoid(
     grasp: Grasp,
     cone="paper",
@@ -521,6 +562,9 @@ def evaluate_ellipsoid(
     require_choice(confocal, "confocal", CONFOCAL_ROOTS)
     require_choice(kernel, "kernel", KERNELS)
     require_choice(weights, "weights", WEIGHTS)
+    early_rejection = require_bool(early_rejection, "early_rejection")
+    scaling = require_bool(scaling, "scaling")
+    refine = require_bool(refine, "refine")
     cone = resolve_cone(cone)
     if weights == "optimal" and kernel == "numba":
         raise ValueError("kernel 'numba' computes the uniform weights only; use weights='uniform' or kernel='numpy'.")
@@ -535,8 +579,7 @@ def evaluate_ellipsoid(
     original = grasp
     if scaling:
         scalings = best_scalings(grasp, cone, space, weights)
-        grasp = Grasp(grasp.points, grasp.normals, grasp.friction, grasp.max_force * scalings, grasp.min_force,
-                      grasp.torque_scale, grasp.center, grasp.tangents)
+        grasp = grasp.with_forces(max_force=grasp.max_force * scalings)
     m = grasp.contact_count
     combos = combinations(m, cone.count)
     J = len(combos)

@@ -18,10 +18,12 @@ function ``h_i(v) = max_force sigma`` if ``sigma > 0`` else ``min_force sigma``,
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import linprog
 
-from .._validate import require_choice, require_positive_int
+from .._validate import require_bool, require_choice, require_int, require_seed
 from ..evaluation import Evaluation
 from ..grasp import Grasp
+from ..units import unit_free
 from ..wrench import grasp_maps
 
 NORMS = ("linf", "l1")
@@ -101,10 +103,21 @@ def search_directions(grasp: Grasp, norm: str = "linf", space: str = "wrench", s
     directions : (..., K, D) float, those unit directions.
     """
     require_choice(norm, "norm", NORMS)
-    samples = require_positive_int(samples, "samples")
-    starts = require_positive_int(starts, "starts")
+    samples, starts, rounds, seed = _search_options(samples, starts, rounds, seed)
     values, directions = _search(_contact_data(grasp, space), norm, samples, starts, rounds, seed)
     return values.reshape(grasp.batch_shape + (-1,)), directions.reshape(grasp.batch_shape + directions.shape[-2:])
+
+
+#: Bounds of the direction search's options (memory and time stay bounded).
+MAX_SAMPLES = 1_000_000
+MAX_STARTS = 1_000
+MAX_ROUNDS = 10_000
+
+
+def _search_options(samples, starts, rounds, seed):
+    """Validated (samples, starts, rounds, seed) of the direction search."""
+    return (require_int(samples, "samples", 1, MAX_SAMPLES), require_int(starts, "starts", 1, MAX_STARTS),
+            require_int(rounds, "rounds", 0, MAX_ROUNDS), require_seed(seed))
 
 
 def _search(data, norm, samples, starts, rounds, seed):
@@ -156,11 +169,14 @@ def local_search(args, u, hu, norm, rounds, step, proposals, seed):
     return hu, u
 
 
-def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
-    """Largest r (clipped at 10 x max force) with +-r e_k in the exact GWS of one grasp, by Clarabel."""
-    import clarabel
-    from scipy import sparse
+def _radius_rows(G, n, tangents, mu, fmax, fmin, norm):
+    """The cross-polytope radius problem of one grasp as sparse rows (dicts variable -> coefficient).
 
+    Variable 0 is r; then, per signed axis direction, the contact-frame force components (and, for
+    L1, the convex weights lambda). Returns (nvar, eq rows, eq rhs, nn rows, nn rhs, cone rows)
+    for ``row . x = rhs`` (eq), ``row . x <= rhs`` (nn) and, per contact and direction, the list
+    of rows ``[mu f_n, f_t...]`` (negated) that must lie in the second-order cone.
+    """
     m, D, d = G.shape
     L = 2 * D
     # contact-frame force components (t..., n) -> world force: columns of the frame
@@ -215,38 +231,110 @@ def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
             b_eq.append(1.0)
     rows_nn.append({0: 1.0})  # r <= cap
     b_nn.append(cap)
-    rows = rows_eq + rows_nn + [row for soc in rows_soc for row in soc]
-    b = np.array(b_eq + b_nn + [0.0] * sum(len(s) for s in rows_soc))
-    indptr_r, cols, vals = [0], [], []
+    return nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc
+
+
+def _sparse(rows, nvar):
+    """CSC matrix of dict rows."""
+    from scipy import sparse
+
+    indptr, cols, vals = [0], [], []
     for row in rows:
         cols.extend(row.keys())
         vals.extend(row.values())
-        indptr_r.append(len(cols))
-    A = sparse.csr_matrix((vals, cols, indptr_r), shape=(len(rows), nvar)).tocsc()
-    q = np.zeros(nvar)
-    q[0] = -1.0
-    P = sparse.csc_matrix((nvar, nvar))
-    cones = [clarabel.ZeroConeT(len(rows_eq)), clarabel.NonnegativeConeT(len(rows_nn))]
-    cones += [clarabel.SecondOrderConeT(d)] * len(rows_soc)
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    solution = clarabel.DefaultSolver(P, q, A, b, cones, settings).solve()
-    status = str(solution.status)
-    if "Solved" not in status:
-        raise RuntimeError(f"the force-closure SOCP did not solve ({status}).")
-    return max(0.0, float(solution.x[0]))
+        indptr.append(len(cols))
+    return sparse.csr_matrix((vals, cols, indptr), shape=(len(rows), nvar)).tocsc()
 
 
-def _solve(q, A, b, cones):
-    """Clarabel on dense data: min q.x s.t. A x + s = b, s in cones; the solution or None."""
+def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
+    """Largest r (clipped at 10 x max force) with +-r e_k in the exact GWS of one grasp, by Clarabel;
+    0 where the problem is infeasible (the origin is not in the GWS), None where undecided."""
     import clarabel
     from scipy import sparse
 
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
+    nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc = _radius_rows(G, n, tangents, mu, fmax, fmin, norm)
+    d = G.shape[2]
+    rows = rows_eq + rows_nn + [row for soc in rows_soc for row in soc]
+    b = np.array(b_eq + b_nn + [0.0] * sum(len(s) for s in rows_soc))
+    q = np.zeros(nvar)
+    q[0] = -1.0
+    cones = [clarabel.ZeroConeT(len(rows_eq)), clarabel.NonnegativeConeT(len(rows_nn))]
+    cones += [clarabel.SecondOrderConeT(d)] * len(rows_soc)
+    outcome, x = clarabel_solve(sparse.csc_matrix((nvar, nvar)), q, _sparse(rows, nvar), b, cones)
+    if outcome == "solved":
+        return max(0.0, float(x[0]))
+    if outcome == "infeasible":  # no +-r e_k pair at all: the origin is not in the GWS
+        return 0.0
+    return None
+
+
+def _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, sides=32):
+    """The same radius for the inscribed pyramid with ``sides`` facets (an LP, HiGHS): its GWS lies
+    in the exact one, so the value is a certified lower bound of the exact r (0 if infeasible)."""
+    nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc = _radius_rows(G, n, tangents, mu, fmax, fmin, norm)
+    d = G.shape[2]
+    angles = 2.0 * np.pi * (np.arange(sides) + 0.5) / sides if d == 3 else np.array([0.0, np.pi])
+    inradius = np.cos(np.pi / sides) if d == 3 else 1.0
+    polygon = []
+    for soc in rows_soc:  # soc[0] = {f_n: -mu}, soc[1:] = {f_t: -1}
+        (fn, minus_mu), = soc[0].items()
+        tangential = [next(iter(row)) for row in soc[1:]]
+        for angle in angles:
+            row = {fn: minus_mu * inradius}
+            direction = (np.cos(angle), np.sin(angle))[: d - 1]
+            for var, coefficient in zip(tangential, direction):
+                if coefficient != 0.0:
+                    row[var] = coefficient
+            polygon.append(row)  # t . f_t - mu cos(pi / sides) f_n <= 0
+    cost = np.zeros(nvar)
+    cost[0] = -1.0
+    result = linprog(cost, A_ub=_sparse(rows_nn + polygon, nvar), b_ub=np.array(b_nn + [0.0] * len(polygon)),
+                     A_eq=_sparse(rows_eq, nvar), b_eq=np.array(b_eq), bounds=(None, None), method="highs")
+    return max(0.0, float(result.x[0])) if result.status == 0 else 0.0
+
+
+#: Clarabel settings tried in turn when a solve ends without an answer (insufficient progress,
+#: numerical error, iteration limit): the defaults, then more iterations with tighter static
+#: regularisation, then without presolve and with iterative refinement relaxed tolerances.
+_RETRY_SETTINGS = (
+    {},
+    {"max_iter": 400, "static_regularization_constant": 1e-7, "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9},
+    {"max_iter": 800, "presolve_enable": False, "equilibrate_max_iter": 50, "tol_feas": 1e-7, "tol_gap_abs": 1e-7,
+     "tol_gap_rel": 1e-7, "tol_ktratio": 1e-5},
+)
+
+
+def clarabel_solve(P, q, A, b, cones):
+    """Clarabel's ``min 1/2 x'Px + q'x s.t. A x + s = b, s in cones`` with retries.
+
+    Returns ``("solved", x)`` (also for AlmostSolved), ``("infeasible", None)`` (primal
+    infeasible, certified by Clarabel's dual ray) or ``("undecided", None)`` when every setting in
+    :data:`_RETRY_SETTINGS` ended without an answer; never raises for a solver status.
+    """
+    import clarabel
+
+    for extra in _RETRY_SETTINGS:
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        for key, value in extra.items():
+            if hasattr(settings, key):
+                setattr(settings, key, value)
+        solution = clarabel.DefaultSolver(P, q, A, b, cones, settings).solve()
+        status = str(solution.status).rsplit(".", 1)[-1]
+        if status in ("Solved", "AlmostSolved") and np.all(np.isfinite(solution.x)):
+            return "solved", np.array(solution.x)
+        if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+            return "infeasible", None
+    return "undecided", None
+
+
+def _solve(q, A, b, cones):
+    """Clarabel on dense data: min q.x s.t. A x + s = b, s in cones; the solution x or None."""
+    from scipy import sparse
+
     n = len(q)
-    solution = clarabel.DefaultSolver(sparse.csc_matrix((n, n)), q, sparse.csc_matrix(A), b, cones, settings).solve()
-    return solution if str(solution.status) == "Solved" else None
+    outcome, x = clarabel_solve(sparse.csc_matrix((n, n)), q, sparse.csc_matrix(A), b, cones)
+    return x if outcome == "solved" else None
 
 
 def _tangent_step(G, n, tangents, mu, fmax, fmin, u0, norm):
@@ -287,8 +375,8 @@ def _tangent_step(G, n, tangents, mu, fmax, fmin, u0, norm):
     q = np.zeros(nvar)
     q[D:D + nt] = 1.0
     cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(len(nn_rows))] + [clarabel.SecondOrderConeT(d)] * m
-    solution = _solve(q, A, b, cones)
-    return None if solution is None else np.array(solution.x[:D])
+    x = _solve(q, A, b, cones)
+    return None if x is None else x[:D]
 
 
 def _refine(G, n, tangents, mu, fmax, fmin, u, norm, iterations=12, tol=1e-12):
@@ -318,10 +406,19 @@ def exact_radius(grasp: Grasp, norm: str = "linf", space: str = "wrench") -> np.
 
 
 def _radii(data, norm):
-    """:func:`exact_radius` on :func:`_contact_data`, (B,)."""
-    return np.array([_socp_radius(*(x[b] for x in data), norm) for b in range(len(data[0]))])
+    """:func:`exact_radius` on :func:`_contact_data`, (B,); a grasp the SOCP leaves undecided after
+    its retries gets the inscribed pyramid's radius (:func:`_pyramid_radius`, a certified lower
+    bound: the verdict then errs towards not force closure only within 1 - cos(pi / 32) of the
+    boundary)."""
+    radii = []
+    for b in range(len(data[0])):
+        one = tuple(x[b] for x in data)
+        r = _socp_radius(*one, norm)
+        radii.append(_pyramid_radius(*one, norm) if r is None else r)
+    return np.array(radii, dtype=np.float64)
 
 
+@unit_free(force_extras=("epsilon", "epsilon_lower", "gap", "radius"))
 def evaluate_exact(
     grasp: Grasp,
     norm: str = "linf",
@@ -329,9 +426,9 @@ def evaluate_exact(
     samples: int = 8000,
     starts: int = 40,
     rounds: int = 50,
-    polish: int = 2,
+    polish: int | None = None,
     bound: str = "axes",
-    sides: int = 8,
+    sides: int | None = None,
     seed: int = 0,
     refine: bool = True,
 ) -> Evaluation:
@@ -343,11 +440,12 @@ def evaluate_exact(
     norm : ``"linf"`` (Minkowski sum, the paper's kind) or ``"l1"``.
     space : ``"wrench"`` or ``"force"``.
     samples, starts, rounds, seed : the direction search (see :func:`search_directions`).
-    refine, polish : polish the ``polish`` best starts of each force-closure grasp by the
-        tangent-plane iteration (each step an SOCP: the minimum of the convex h over the plane
-        u0.u = 1).
+    refine, polish : polish the ``polish`` (default 2, at most ``starts``) best starts of each
+        force-closure grasp by the tangent-plane iteration (each step an SOCP: the minimum of the
+        convex h over the plane u0.u = 1); ``polish`` is an error with ``refine=False``.
     bound : ``"axes"`` (the SOCP's cross-polytope inradius r / sqrt(D), free) or ``"pyramid"``
-        (also the inscribed pyramid's qhull epsilon with ``sides`` edges; the larger is kept).
+        (also the inscribed pyramid's qhull epsilon with ``sides`` edges, default 8; the larger is
+        kept); ``sides`` is an error with ``bound="axes"``.
 
     Returns
     -------
@@ -359,9 +457,17 @@ def evaluate_exact(
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", ("wrench", "force"))
     require_choice(bound, "bound", BOUNDS)
-    sides = require_positive_int(sides, "sides", minimum=3)
-    samples = require_positive_int(samples, "samples")
-    starts = require_positive_int(starts, "starts")
+    refine = require_bool(refine, "refine")
+    samples, starts, rounds, seed = _search_options(samples, starts, rounds, seed)
+    if polish is not None and not refine:
+        raise ValueError("polish is an option of refine=True; got polish with refine=False.")
+    polish = require_int(2 if polish is None else polish, "polish", 0, MAX_STARTS)
+    if sides is not None and bound != "pyramid":
+        raise ValueError(f"sides is an option of bound='pyramid'; got sides={sides!r} with bound={bound!r}.")
+    if bound == "pyramid":
+        from .polyhedral import checked_sides
+
+        sides = checked_sides(grasp, 8 if sides is None and grasp.dim == 3 else sides, norm)
     data = _contact_data(grasp, space)
     radius = _radii(data, norm).reshape(grasp.batch_shape)
     scale = np.max(grasp.max_force, axis=-1)
@@ -379,12 +485,13 @@ def evaluate_exact(
     epsilon = np.where(verdict, epsilon, np.minimum(epsilon, 0.0))
     D = direction.shape[-1]
     # not force closure: with min_force 0 the origin lies in the GWS (all forces 0), so epsilon is 0
-    apex = np.all(grasp.min_force == 0.0, axis=-1)
-    lower = np.where(verdict, radius / np.sqrt(D), np.where(apex, 0.0, -np.inf))
+    # otherwise the all-min-force wrench w0 = sum_i min_force_i G_i n_i lies in the GWS: -|w0| <= epsilon
+    pushed = np.linalg.norm(np.einsum("bmDd,bmd,bm->bD", data[0], data[1], data[5]), axis=-1)
+    lower = np.where(verdict, radius / np.sqrt(D), -pushed.reshape(grasp.batch_shape))
     if bound == "pyramid":
         from .polyhedral import evaluate_polyhedral
 
-        pyramid = evaluate_polyhedral(grasp, sides=sides, norm=norm, space=space).quality
+        pyramid = evaluate_polyhedral(grasp, sides=sides if grasp.dim == 3 else None, norm=norm, space=space).quality
         lower = np.maximum(lower, pyramid)
     lower = np.minimum(lower, epsilon)
     options = {"norm": norm, "space": space, "samples": samples, "starts": starts, "rounds": rounds,

@@ -16,20 +16,48 @@ Each contact's cone is the inscribed pyramid with ``sides`` edges, truncated to
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
-from .._validate import require_choice, require_positive_int
+from .._validate import require_bool, require_choice, require_int
 from ..cones import pyramid_vertices
 from ..evaluation import Evaluation
 from ..grasp import Grasp
+from ..units import unit_free
 from ..wrench import grasp_maps
 
 NORMS = ("linf", "l1")
 TESTS = ("hull", "lp")
 #: Interior margins below this share of the largest vertex norm count as zero.
 ZERO_TOLERANCE = 1e-9
+#: Most pyramid sides, and most hull input points per grasp (V^m for L-infinity, V m for L1).
+MAX_SIDES = 360
+MAX_HULL_POINTS = 1_000_000
+
+
+def checked_sides(grasp: Grasp, sides: Any, norm: str) -> int:
+    """Validated pyramid ``sides`` (None: 6) for this grasp; ValueError when the hull would exceed
+    :data:`MAX_HULL_POINTS` points or ``sides`` is given for a planar grasp (a planar cone is
+    exactly its two edges)."""
+    if grasp.dim == 2:
+        if sides is not None:
+            raise ValueError(f"sides applies to spatial grasps only (a planar friction cone is exactly its two "
+                             f"edges); got sides={sides!r} for a planar grasp.")
+        sides, V = 6, 4
+    else:
+        sides = require_int(6 if sides is None else sides, "sides", 3, MAX_SIDES)
+        V = 2 * sides
+    if not np.any(grasp.min_force > 0.0):
+        V = V // 2 + 1
+    m = grasp.contact_count
+    points = V**m if norm == "linf" else V * m
+    if points > MAX_HULL_POINTS:
+        raise ValueError(f"sides: {m} contacts with {V} pyramid vertices each give {points:,} hull points per grasp "
+                         f"(norm {norm!r}); at most {MAX_HULL_POINTS:,}: use fewer sides or contacts, or norm='l1'.")
+    return sides
 
 
 def wrench_vertices(grasp: Grasp, sides: int = 6, space: str = "wrench", circumscribed: bool = False) -> np.ndarray:
@@ -142,9 +170,10 @@ def polyhedral_force_closure(grasp: Grasp, sides: int = 6, norm: str = "linf", s
     return _lp_verdicts(vertices, norm).reshape(grasp.batch_shape)
 
 
+@unit_free(force_extras=("epsilon",))
 def evaluate_polyhedral(
     grasp: Grasp,
-    sides: int = 6,
+    sides: int | None = None,
     norm: str = "linf",
     space: str = "wrench",
     test: str = "hull",
@@ -155,7 +184,8 @@ def evaluate_polyhedral(
     Parameters
     ----------
     grasp : Grasp, batch shape (...).
-    sides : edges of each pyramid (spatial grasps; a planar cone is exactly 2 edges).
+    sides : edges of each pyramid (spatial grasps, default 6, at most :data:`MAX_SIDES`; an error
+        for planar grasps, whose cone is exactly its 2 edges).
     norm : ``"linf"`` (Minkowski sum, the paper's reference) or ``"l1"`` (hull of the union).
     space : ``"wrench"`` or ``"force"``.
     test : ``"hull"`` (force closure iff epsilon > 0) or ``"lp"`` (the exact LP test).
@@ -166,10 +196,11 @@ def evaluate_polyhedral(
     Evaluation with ``quality`` = epsilon (signed) and extras ``epsilon`` and ``points`` (the number
     of hull input points per grasp).
     """
-    require_positive_int(sides, "sides", minimum=3)
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", ("wrench", "force"))
     require_choice(test, "test", TESTS)
+    circumscribed = require_bool(circumscribed, "circumscribed")
+    sides = checked_sides(grasp, sides, norm)
     batch = grasp.batch_shape
     vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)  # (B, m, V, D)
     epsilon = _epsilons(vertices, norm).reshape(batch)

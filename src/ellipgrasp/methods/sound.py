@@ -16,12 +16,33 @@ ellipsoids lie inside ``sum_i G_i E_i``:
 - *square-root sum*: ``{c + R y : |y| <= 1}`` with ``R = sum_i M_i^(1/2)``: ``R y = sum_i M_i^(1/2) y``
   and each term lies in ``M_i^(1/2) B``.
 
-Both hold as well for scaled ellipsoids ``t_i E_i`` with ``0 < t_i <= 1`` (centre t_i c_i, shape
-t_i^2 M_i): the cone is convex and contains its apex, so ``t_i E_i`` lies in it too.
+Both hold as well for scaled ellipsoids ``t_i E_i`` (centre t_i c_i, shape t_i^2 M_i) with
+``lowest_i <= t_i <= 1``: the infinite cone is invariant under scaling, the top of ``t_i E_i`` is
+below max_force for t_i <= 1, and its bottom ``t_i (o_i - c_i)`` stays above min_force for
+``t_i >= lowest_i = min_force_i / (o_i - c_i)`` (o_i, c_i: E_i's offset and normal semi-axis), so
+``t_i E_i`` lies in the truncated cone too.
 (3) So their union U lies in W. If the origin is interior to U it is interior to W (force
 closure). The signed distance from the origin to the boundary (positive inside) can only grow from
 U to W: inside, a ball about the origin in U lies in W; outside, every point of U is a point of W,
 so W is at least as near. Hence quality = the larger signed distance of the two <= epsilon.
+
+(4) Rounding. The computed value is the signed distance to a computed ellipsoid, not to the exact
+inner one. The signed distance from the origin to the boundary of a compact convex set K (positive
+inside) is ``min over unit u of h_K(u)``, so for two ellipsoids with centres c, c' and shapes S, S'
+it changes by at most ``sup_u |h - h'| <= |c - c'| + sqrt(||S - S'||)`` (because
+``|sqrt(a) - sqrt(b)| <= sqrt(|a - b|)``). Let ``R_W = sum_i max_force_i sqrt(1 + mu_i^2) ||G_i||``,
+the radius of a ball about the origin that holds the GWS and every ``G_i E_i``. Sums and products
+of m terms of size at most R_W (resp. R_W^2) carry errors of at most ``(m + 3 D) eps R_W`` (resp.
+``R_W^2``), and LAPACK's symmetric eigensolver is backward stable: its eigenpairs (used for the
+square roots R_i, for the distance and for the certificate's ball) are exact for a matrix within
+``p(D) eps ||S||`` of S, with p(D) <= D^2 for these sizes (eps = 2.2e-16). So each contact's term
+moves the support function by at most ``sqrt((D^2 + 3 D + m) eps) R_W``, and the whole computed
+distance by at most ``m sqrt((D^2 + 3 D + m) eps) R_W + m eps R_W``, below ``2.4e-7 m R_W`` for
+D <= 6 and m <= 20. The reported quality is the computed distance minus the rounding margin
+:data:`ROUNDING_MARGIN` ``x m x R_W`` (1e-6 m R_W, four times that bound), so it is a lower bound
+of the exact epsilon, and force closure is reported only where it is positive. A rank-deficient
+GWS (two hard contacts, collinear contacts) has zero thickness in some direction, so its computed
+inner distance is at most the rounding error and its quality is negative: never force closure.
 
 (The GUIDE's inner family ``(sum_i beta_i M_i)^-1`` on the simplex is contained in threshold 1:
 the argument above needs only beta_i <= 1, and beta = 1 is the largest such choice.)
@@ -31,14 +52,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import require_choice
-from ..cones import resolve_cone
+from .._validate import require_choice, require_int
+from ..cones import inscribed_ellipsoid, resolve_cone
 from ..evaluation import Evaluation
 from ..grasp import Grasp
+from ..units import unit_free
+from ..wrench import grasp_maps
 from ._scaling import search_scalings
 from .ellipsoid import contact_terms, optimal_weights, signed_distance, solve_symmetric
 
 INNER = ("all", "threshold", "sqrt", "certificate")
+#: The sound verdict's margin per contact, relative to R_W (module docstring, step 4).
+ROUNDING_MARGIN = 1e-6
+
+
+def wrench_radius(grasp: Grasp, space: str = "wrench") -> np.ndarray:
+    """R_W (...): ``sum_i max_force_i sqrt(1 + mu_i^2) ||G_i||_2``, a ball about the origin that holds
+    the exact GWS (wrench units)."""
+    G = grasp_maps(grasp, space)
+    norms = np.linalg.norm(G, ord=2, axis=(-2, -1))  # (..., m)
+    return np.sum(grasp.max_force * np.sqrt(1.0 + grasp.friction**2) * norms, axis=-1)
 
 
 def _psd_sqrt(M: np.ndarray) -> np.ndarray:
@@ -93,6 +126,7 @@ def _certificate(t, c_i, M_i, R_i):
     return np.where(np.isfinite(rho) & (rho < 1.0), (1.0 - rho) * ball - residual, -np.inf)
 
 
+@unit_free(force_extras=("threshold_distance", "sqrt_distance", "certificate_radius", "rounding_margin"))
 def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scaling_rounds: int = 8) -> Evaluation:
     """Force closure and quality that are never optimistic against the exact circular cones.
 
@@ -116,17 +150,20 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
     """
     require_choice(space, "space", ("wrench", "force"))
     require_choice(inner, "inner", INNER)
+    scaling_rounds = require_int(scaling_rounds, "scaling_rounds", 0, 1000)
     flat = grasp.reshape(-1)
     centers, shapes = contact_terms(flat, resolve_cone("single"), space)  # (B, m, 1, D), (B, m, 1, D, D)
     c_i, M_i = centers[:, :, 0], shapes[:, :, 0]
     R_i = _psd_sqrt(M_i)
+    offset, _, normal = inscribed_ellipsoid(flat.friction, flat.max_force, flat.min_force, flat.dim)
+    lowest = np.minimum(1.0, flat.min_force / (offset - normal))  # t_i E_i stays above min_force (step 2)
     batch = grasp.batch_shape
     extras = {}
     best = np.full(flat.size, -np.inf)
     for kind in ("threshold", "sqrt"):
         if inner not in ("all", kind):
             continue
-        t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), *c_i.shape[:2], scaling_rounds)
+        t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), *c_i.shape[:2], scaling_rounds, lowest)
              if scaling_rounds else np.ones(c_i.shape[:2]))
         c, A_inv = _inner_ellipsoid(t, c_i, M_i, R_i, kind)
         d = signed_distance(A_inv, c)
@@ -136,12 +173,14 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
     if inner in ("all", "certificate"):
         B, m = c_i.shape[:2]
         phi = lambda t: optimal_weights(*_scaled(t, c_i, M_i)[::-1], iterations=30)[1]  # noqa: E731
-        t = search_scalings(phi, B, m, scaling_rounds) if scaling_rounds else np.ones((B, m))
+        t = search_scalings(phi, B, m, scaling_rounds, lowest) if scaling_rounds else np.ones((B, m))
         d = _certificate(t, c_i, M_i, R_i)
         extras["certificate_radius"] = d.reshape(batch)
         extras["certificate_scalings"] = t.reshape(batch + (m,))
         best = np.maximum(best, d)
-    quality = best.reshape(batch)
+    margin = ROUNDING_MARGIN * flat.contact_count * wrench_radius(flat, space)
+    extras["rounding_margin"] = margin.reshape(batch)
+    quality = (best - margin).reshape(batch)
     options = {"space": space, "inner": inner, "scaling_rounds": scaling_rounds}
     return Evaluation(np.asarray(quality > 0.0), np.asarray(quality), "sound", options, extras)
 

@@ -1,0 +1,128 @@
+"""Unit-free evaluation: every method computes on a normalised grasp and reports in the user's units.
+
+Per grasp, forces are divided by ``F`` = the power of two nearest the largest ``max_force``, and
+lengths by ``L`` = the power of two nearest the largest contact distance from the reference point
+(``points - center``), with ``torque_scale`` multiplied by ``L`` so that the torque rows
+``torque_scale * (p - center) x f`` are unchanged. Division by a power of two is exact in floating
+point, so the normalised problem is the user's problem, bit for bit, with forces and lengths of
+order 1: every tolerance inside a method is then relative, verdicts do not depend on the force or
+length unit, and qualities (wrench units) are the normalised ones times ``F``, exactly.
+
+Supported magnitudes: ``max_force`` (and ``min_force`` where > 0) within ``[1e-300, 1e300]`` and,
+inside one grasp, within a factor 1e250 of the grasp's largest; anything else is a ValueError.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from typing import Any, Callable, Iterable
+
+import numpy as np
+
+from .evaluation import Evaluation
+from .grasp import Grasp
+
+#: Smallest and largest force magnitudes accepted (force units).
+FORCE_RANGE = (1e-300, 1e300)
+#: Largest torque arm torque_scale * |p - center| accepted (its square must stay far from overflow).
+MAX_TORQUE_ARM = 1e100
+#: Largest ratio between the largest max_force of a grasp and any of its nonzero force bounds.
+FORCE_SPREAD = 1e250
+
+
+def power_of_two(values: np.ndarray) -> np.ndarray:
+    """The power of two nearest each positive value (1 where the value is 0); same shape."""
+    values = np.asarray(values, dtype=np.float64)
+    mantissa, exponent = np.frexp(np.where(values > 0.0, values, 1.0))
+    return np.ldexp(1.0, exponent - (mantissa < np.sqrt(0.5)).astype(np.int64))
+
+
+def _check_force_range(grasp: Grasp) -> None:
+    largest = np.max(grasp.max_force, axis=-1)
+    if np.any(largest < FORCE_RANGE[0]) or np.any(largest > FORCE_RANGE[1]):
+        raise ValueError(f"max_force must lie within [{FORCE_RANGE[0]:g}, {FORCE_RANGE[1]:g}] (float64's range with "
+                         f"room for the computation); got {float(np.min(largest)):.3g} .. {float(np.max(largest)):.3g}.")
+    for name in ("max_force", "min_force"):
+        value = getattr(grasp, name)
+        small = (value > 0.0) & (value < largest[..., None] / FORCE_SPREAD)
+        if np.any(small):
+            raise ValueError(f"{name} must lie within a factor {FORCE_SPREAD:g} of the grasp's largest max_force; "
+                             f"got {float(np.min(value[small])):.3g} beside {float(np.max(largest)):.3g}.")
+
+
+def unit_scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Force scale F and length scale L of each grasp, (...) powers of two (see the module docstring).
+
+    ``batch_wide``: one force scale for the whole batch (for options in absolute force units).
+    """
+    _check_force_range(grasp)
+    largest = np.max(grasp.max_force, axis=-1)
+    if batch_wide:
+        largest = np.full(largest.shape, np.max(largest) if largest.size else 1.0)
+    arm = np.max(np.linalg.norm(grasp.relative_points, axis=-1), axis=-1)
+    return power_of_two(largest), power_of_two(arm)
+
+
+def normalised(grasp: Grasp, force_scale: np.ndarray, length_scale: np.ndarray) -> Grasp:
+    """The grasp in units of ``force_scale`` and ``length_scale`` (batch-shaped), reference point at 0."""
+    F = force_scale[..., None]
+    L = length_scale[..., None, None]
+    with np.errstate(over="ignore"):
+        gamma = grasp.torque_scale * length_scale
+    if not np.all(np.isfinite(gamma)) or np.any(gamma > MAX_TORQUE_ARM):
+        raise ValueError(f"torque_scale times the largest contact distance from center must be <= {MAX_TORQUE_ARM:g} "
+                         f"(squared in the wrench-space shapes); got {float(np.max(gamma)):.3g}.")
+    return grasp._replace(points=grasp.relative_points / L, center=np.zeros_like(grasp.center), torque_scale=gamma,
+                          max_force=grasp.max_force / F, min_force=grasp.min_force / F)
+
+
+def _rescaled(value: Any, force_scale: np.ndarray) -> Any:
+    """value (batch shape, possibly with trailing axes) times the force scale."""
+    value = np.asarray(value)
+    F = force_scale.reshape(force_scale.shape + (1,) * (value.ndim - force_scale.ndim))
+    return value * F
+
+
+def unit_free(force_extras: Iterable[str] = (), scale_options: Callable[[dict, float], dict | None] | None = None,
+              show_option: Callable[[str, Any], Any] = lambda key, value: value):
+    """Decorator for ``evaluate_<method>(grasp, **options) -> Evaluation``: run the method on the
+    normalised grasp and multiply ``quality`` and the named extras (force units) by F.
+
+    ``scale_options(options, F) -> options``: for options given in absolute force units (a custom
+    cone's triples); return None where there are none. With such options one batch-wide F is used,
+    and the result's ``options`` record them as given, through ``show_option(key, value)``.
+    """
+    force_extras = tuple(force_extras)
+
+    def decorate(method: Callable[..., Evaluation]) -> Callable[..., Evaluation]:
+        signature = inspect.signature(method)
+
+        @functools.wraps(method)
+        def wrapper(grasp: Grasp, *args: Any, **options: Any) -> Evaluation:
+            if not isinstance(grasp, Grasp):
+                raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
+            try:
+                bound = signature.bind(grasp, *args, **options)
+            except TypeError as error:
+                raise ValueError(f"{method.__name__}: {error}.") from None
+            options = dict(list(bound.arguments.items())[1:])
+            F, L = unit_scales(grasp)
+            given = options
+            if scale_options is not None and scale_options(options, 1.0) is not None:
+                F, L = unit_scales(grasp, batch_wide=True)
+                options = scale_options(options, float(F.reshape(-1)[0]) if F.size else 1.0)
+            result = method(normalised(grasp, F, L), **options)
+            recorded = dict(result.options)
+            for key in given:  # options in force units are reported as given
+                if options[key] is not given[key] and key in recorded:
+                    recorded[key] = show_option(key, given[key])
+            extras = dict(result.extras)
+            for key in force_extras:
+                if key in extras:
+                    extras[key] = _rescaled(extras[key], F)
+            return Evaluation(result.force_closure, _rescaled(result.quality, F), result.method, recorded, extras)
+
+        return wrapper
+
+    return decorate
