@@ -208,11 +208,8 @@ def test_sound_implies_exact_and_bounds_its_epsilon():
 
 
 def test_more_pyramid_sides_approach_epsilon_from_below():
-    """Doubling the inscribed pyramid's sides never lowers its epsilon, which stays below exact's.
-
-    Inside (epsilon > 0) epsilon is the inradius, monotone under inclusion; outside, the hull's
-    value is minus the largest facet violation, which is not, so the law compares max(epsilon, 0).
-    """
+    """Doubling the inscribed pyramid's sides never lowers its epsilon (a signed distance, monotone
+    under inclusion), which stays below exact's (clipped at 0 outside, so compared from 0 up)."""
 
     @examples("cross-method")
     @given(grasp_specs(max_contacts=3, spatial_only=True, max_batch=1, min_contacts=2))
@@ -220,12 +217,12 @@ def test_more_pyramid_sides_approach_epsilon_from_below():
         grasp = spec.grasp()
         previous = None
         for sides in (3, 6, 12):
-            q = np.maximum(np.asarray(evaluate(grasp, "polyhedral", sides=sides).quality), 0.0)
+            q = np.asarray(evaluate(grasp, "polyhedral", sides=sides).quality)
             if previous is not None:
                 assert np.all(q >= previous - 1e-9 * wrench_scale(grasp))
             previous = q
         exact = np.maximum(np.asarray(evaluate(grasp, "exact", **FAST["exact"]).quality), 0.0)
-        assert np.all(previous <= exact + 1e-6 * wrench_scale(grasp))
+        assert np.all(np.maximum(previous, 0.0) <= exact + 1e-6 * wrench_scale(grasp))
         OUTCOMES["pyramid sides", "polyhedral", "monotone, below exact"] += 1
 
     law()

@@ -78,6 +78,12 @@ def confocal_gap(mu: np.ndarray, g: np.ndarray, target: np.ndarray) -> np.ndarra
     with np.errstate(divide="ignore", invalid="ignore"):
         f0 = np.sum(np.where(gap > 0.0, g2 / gap, 0.0), axis=-1)
     missing = (bottom == 0.0) & (f0 <= target)
+    # At the root bottom / x + f0 >= f(x) = target, so x <= bottom / (target - f0) where f0 < target: a
+    # tight upper end when c barely reaches the shortest axis (x tiny: rounding-level components of
+    # c), where bisection from total / target would not get down to x within the iteration limit.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_near = np.where((f0 < target) & (bottom > 0.0), bottom / (target - f0), np.inf)
+    x_hi = np.minimum(x_hi, np.maximum(x_near, x_lo))
     x_lo = np.where(missing, 0.0, x_lo)
     x_hi = np.where(missing | (x_hi <= x_lo), np.maximum(x_lo, x_hi), x_hi)
     x = solve_increasing(psi, x_lo, np.where(x_hi > x_lo, x_hi, x_lo + 1.0))

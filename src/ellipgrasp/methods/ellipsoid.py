@@ -195,9 +195,11 @@ def _measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):
             h3 = np.where(g != 0.0, h3, 0.0)
             x = np.where(use3[..., None], x3, x)
             h2 = np.where(use3[..., None], h3, h2)
-        # No root on the branch (x = 0): the limit direction of A2 c.
-        limit = np.where((gap > 0.0) & (g != 0.0), g / gap, 0.0)
-    h2 = np.where(x == 0.0, limit, h2)
+    # No root on the branch (x = 0: c has no component along the shortest axis and the sum stays
+    # below m): the shortest axis, the limit of A2 c's direction as that component goes to 0 (the root
+    # then tends to the pole and A2 c to the pole's eigenvector), so d2 is continuous there and a
+    # rounding-level component of c gives the same d2 as an exactly zero one.
+    h2 = np.where(x == 0.0, shortest, h2)
     h2 = np.where((zero_g | np.all(h2 == 0.0, axis=-1))[..., None], shortest, h2)
     d2 = _line_distance(lam, g, h2, safe_e, m, np.abs(signed))
 

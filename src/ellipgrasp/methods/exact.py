@@ -24,6 +24,7 @@ from .._validate import require_bool, require_choice, require_int, require_seed
 from ..evaluation import Evaluation
 from ..grasp import Grasp
 from ..units import unit_free
+from ._conic import clarabel_solve
 from ..wrench import grasp_maps
 
 NORMS = ("linf", "l1")
@@ -291,41 +292,6 @@ def _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, sides=32):
     result = linprog(cost, A_ub=_sparse(rows_nn + polygon, nvar), b_ub=np.array(b_nn + [0.0] * len(polygon)),
                      A_eq=_sparse(rows_eq, nvar), b_eq=np.array(b_eq), bounds=(None, None), method="highs")
     return max(0.0, float(result.x[0])) if result.status == 0 else 0.0
-
-
-#: Clarabel settings tried in turn when a solve ends without an answer (insufficient progress,
-#: numerical error, iteration limit): the defaults, then more iterations with tighter static
-#: regularisation, then without presolve and with iterative refinement relaxed tolerances.
-_RETRY_SETTINGS = (
-    {},
-    {"max_iter": 400, "static_regularization_constant": 1e-7, "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9},
-    {"max_iter": 800, "presolve_enable": False, "equilibrate_max_iter": 50, "tol_feas": 1e-7, "tol_gap_abs": 1e-7,
-     "tol_gap_rel": 1e-7, "tol_ktratio": 1e-5},
-)
-
-
-def clarabel_solve(P, q, A, b, cones):
-    """Clarabel's ``min 1/2 x'Px + q'x s.t. A x + s = b, s in cones`` with retries.
-
-    Returns ``("solved", x)`` (also for AlmostSolved), ``("infeasible", None)`` (primal
-    infeasible, certified by Clarabel's dual ray) or ``("undecided", None)`` when every setting in
-    :data:`_RETRY_SETTINGS` ended without an answer; never raises for a solver status.
-    """
-    import clarabel
-
-    for extra in _RETRY_SETTINGS:
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        for key, value in extra.items():
-            if hasattr(settings, key):
-                setattr(settings, key, value)
-        solution = clarabel.DefaultSolver(P, q, A, b, cones, settings).solve()
-        status = str(solution.status).rsplit(".", 1)[-1]
-        if status in ("Solved", "AlmostSolved") and np.all(np.isfinite(solution.x)):
-            return "solved", np.array(solution.x)
-        if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-            return "infeasible", None
-    return "undecided", None
 
 
 def _solve(q, A, b, cones):

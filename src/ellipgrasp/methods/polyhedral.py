@@ -100,15 +100,72 @@ def hull_epsilon(points: np.ndarray) -> float:
     singular = np.linalg.svd(centred, compute_uv=False)
     if singular.size < points.shape[1] or singular[-1] <= 1e-12 * max(singular[0], 1e-300):
         return 0.0
-    try:
-        hull = ConvexHull(points)
-    except QhullError:
+    hull = None
+    for options in _QHULL_OPTIONS:  # qhull's defaults, then wide merges allowed, then joggled input
         try:
-            hull = ConvexHull(points, qhull_options="QJ")
+            candidate = ConvexHull(points, qhull_options=options)
         except QhullError:
-            return 0.0
+            continue
+        if _supports_all(candidate.equations, points, scale):
+            hull = candidate
+            break
+        hull = hull or candidate
+    if hull is None:
+        return 0.0
     epsilon = float(np.min(-hull.equations[:, -1]))
     return 0.0 if abs(epsilon) <= ZERO_TOLERANCE * scale else epsilon
+
+
+def _supports_all(equations: np.ndarray, points: np.ndarray, scale: float) -> bool:
+    """Whether every facet hyperplane has every point on its inner side (to 1e-9 x scale): a hull
+    that merged facets too widely fails this. Skipped (True) above 5e7 point-facet pairs."""
+    if len(equations) * len(points) > 50_000_000:
+        return True
+    violation = points @ equations[:, :-1].T + equations[:, -1]
+    return bool(np.max(violation) <= 1e-9 * scale)
+
+
+#: qhull options tried in turn: the defaults ("Qbb Qc Qz Qx" in 5-D and up), then "Q12" (wide merges
+#: and duplicate ridges allowed: the Minkowski sums' many coplanar points cause them in about 4 % of
+#: 3-contact grasps with min_force > 0), then joggled input.
+_QHULL_OPTIONS = (None, "Qx Q12", "QJ")
+
+
+def polytope_distance(groups: list[np.ndarray]) -> float | None:
+    """Euclidean distance from the origin to the Minkowski sum of conv(group) over groups (one group:
+    the hull of its points), by a second-order-cone program; None if the solver gives no answer.
+
+    Variables [t, w (D), lambda (n)]: minimise t with ||w|| <= t, w = sum_q lambda_q v_q, lambda >= 0
+    summing to 1 in each group.
+    """
+    from scipy import sparse
+
+    from ._conic import clarabel_solve
+
+    import clarabel
+
+    D = groups[0].shape[1]
+    points = np.concatenate(groups, axis=0)
+    n = len(points)
+    nvar = 1 + D + n
+    eq = np.zeros((D + len(groups), nvar))
+    eq[:D, 1:1 + D] = np.eye(D)
+    eq[:D, 1 + D:] = -points.T
+    start = 0
+    for row, group in enumerate(groups):
+        eq[D + row, 1 + D + start:1 + D + start + len(group)] = 1.0
+        start += len(group)
+    nonneg = np.zeros((n, nvar))
+    nonneg[:, 1 + D:] = -np.eye(n)
+    soc = np.zeros((1 + D, nvar))
+    soc[:, :1 + D] = -np.eye(1 + D)
+    A = sparse.csc_matrix(np.vstack([eq, nonneg, soc]))
+    b = np.concatenate([np.zeros(D), np.ones(len(groups)), np.zeros(n + 1 + D)])
+    q = np.zeros(nvar)
+    q[0] = 1.0
+    cones = [clarabel.ZeroConeT(len(eq)), clarabel.NonnegativeConeT(n), clarabel.SecondOrderConeT(1 + D)]
+    outcome, x = clarabel_solve(sparse.csc_matrix((nvar, nvar)), q, A, b, cones)
+    return float(np.linalg.norm(x[1:1 + D])) if outcome == "solved" else None
 
 
 def lp_force_closure(groups: list[np.ndarray]) -> bool:
@@ -148,7 +205,15 @@ def lp_force_closure(groups: list[np.ndarray]) -> bool:
 
 
 def _epsilons(vertices: np.ndarray, norm: str) -> np.ndarray:
-    return np.array([hull_epsilon(gws_points(v, norm)) for v in vertices])
+    """(B,) signed distances: the hull's inradius inside; outside, minus the distance from the origin
+    to the GWS (the hull's largest facet violation only where the distance program fails)."""
+    out = np.array([hull_epsilon(gws_points(v, norm)) for v in vertices])
+    for b in np.flatnonzero(out < 0.0):
+        groups = list(vertices[b]) if norm == "linf" else [vertices[b].reshape(-1, vertices.shape[-1])]
+        distance = polytope_distance(groups)
+        if distance is not None:
+            out[b] = -distance
+    return out
 
 
 def _lp_verdicts(vertices: np.ndarray, norm: str) -> np.ndarray:
