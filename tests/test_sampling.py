@@ -5,7 +5,7 @@ import pytest
 import trimesh
 
 from ellipgrasp import evaluate
-from ellipgrasp.mesh import mesh_object
+from ellipgrasp.mesh import demo_object, facet_grasps, mesh_object
 from ellipgrasp.sampling import antipodal_grasps, surface_contacts, surface_grasps
 
 
@@ -57,3 +57,15 @@ def test_bad_input_names_the_argument():
         antipodal_grasps(obj, 1, 5)
     with pytest.raises(ValueError, match="friction"):
         antipodal_grasps(obj, 2, 5, friction=0.0)
+
+
+@pytest.mark.parametrize("options, words", [({"seed": "x"}, r"seed must be an integer >= 0"),
+                                            ({"seed": -1}, r"seed must be an integer >= 0"),
+                                            ({"count": 10**9}, r"count must be an integer between 1 and 10,000,000"),
+                                            ({"count": 2.5}, r"count must be an integer")])
+def test_sampling_options_are_validated(options, words):
+    """Seeds and counts are checked before anything is drawn (no 10^9-grasp allocation)."""
+    obj = demo_object()
+    for sampler in (surface_grasps, antipodal_grasps, facet_grasps):
+        with pytest.raises(ValueError, match=words):
+            sampler(obj, **{"fingers": 3, "count": 10, **options})

@@ -122,9 +122,16 @@ def require_positive_int(value: Any, name: str, minimum: int = 1, maximum: int |
     return require_int(value, name, minimum, maximum)
 
 
-def require_seed(value: Any, name: str = "seed") -> int:
-    """Raise ValueError unless ``value`` is an integer >= 0 (what ``np.random.default_rng`` takes)."""
+def require_seed(value: Any, name: str = "seed", allow_none: bool = False) -> int | None:
+    """Raise ValueError unless ``value`` is an integer >= 0 (what ``np.random.default_rng`` takes), or
+    None where ``allow_none`` (fresh entropy)."""
+    if value is None and allow_none:
+        return None
     return require_int(value, name, minimum=0)
+
+
+#: Most grasps one sampling call may draw (memory stays within a few GiB).
+MAX_SAMPLED_GRASPS = 10_000_000
 
 
 def broadcast_or_raise(array: np.ndarray, shape: tuple[int, ...], name: str, expected: str) -> np.ndarray:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import trimesh
 
-from ._validate import require_positive_int
+from ._validate import MAX_SAMPLED_GRASPS, require_positive_int, require_seed
 from .grasp import Grasp
 
 
@@ -302,11 +302,11 @@ def facet_grasps(
     Grasp with batch shape (count,), ``center`` and ``torque_scale`` from ``obj``.
     """
     fingers = require_positive_int(fingers, "fingers")
-    count = require_positive_int(count, "count")
+    count = require_positive_int(count, "count", maximum=MAX_SAMPLED_GRASPS)
     faces = len(obj.mesh.faces)
     if fingers > faces:
         raise ValueError(f"fingers must be at most the number of faces ({faces}); got {fingers}.")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(require_seed(seed, allow_none=True))
     chosen = distinct_choices(rng, faces, fingers, count)
     points = obj.mesh.triangles_center[chosen]
     normals = -obj.mesh.face_normals[chosen]

@@ -23,7 +23,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
-from ._validate import require_positive_float, require_positive_int
+from ._validate import require_positive_float, require_positive_int, require_seed
 from .grasp import Grasp
 from .mesh import MeshObject
 from .methods.ellipsoid import evaluate_ellipsoid, screening_scores
@@ -386,6 +386,7 @@ def plan_grasps(
     PlanResult.
     """
     screen_name = screen
+    seed = require_seed(seed, allow_none=True)
     fingers = require_positive_int(fingers, "fingers", minimum=2)
     top = require_positive_int(top, "top")
     cloud_size = require_positive_int(cloud_size, "cloud_size", minimum=fingers + 1)

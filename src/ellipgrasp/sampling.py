@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ._validate import require_positive_float, require_positive_int
+from ._validate import MAX_SAMPLED_GRASPS, require_positive_float, require_positive_int, require_seed
 from .grasp import Grasp
 from .mesh import MeshObject
 
@@ -44,8 +44,8 @@ def surface_grasps(obj: MeshObject, fingers: int, count: int, friction: float = 
                    min_force: float = 0.0, seed: int | None = 0) -> Grasp:
     """Random grasps of ``fingers`` area-weighted surface contacts (batch shape (count,))."""
     fingers = require_positive_int(fingers, "fingers")
-    count = require_positive_int(count, "count")
-    rng = np.random.default_rng(seed)
+    count = require_positive_int(count, "count", maximum=MAX_SAMPLED_GRASPS)
+    rng = np.random.default_rng(require_seed(seed, allow_none=True))
     points, normals = surface_contacts(obj, fingers * count, rng)
     shape = (count, fingers, 3)
     return Grasp(points.reshape(shape), normals.reshape(shape), friction, max_force, min_force, obj.torque_scale,
@@ -133,9 +133,9 @@ def antipodal_grasps(obj: MeshObject, fingers: int, count: int, friction: float 
     """Antipodal-style grasps: an antipodal pair (:func:`antipodal_pairs`) plus ``fingers - 2``
     area-weighted surface contacts (batch shape (count,))."""
     fingers = require_positive_int(fingers, "fingers", minimum=2)
-    count = require_positive_int(count, "count")
+    count = require_positive_int(count, "count", maximum=MAX_SAMPLED_GRASPS)
     friction = require_positive_float(friction, "friction")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(require_seed(seed, allow_none=True))
     points, normals = antipodal_pairs(obj, count, friction, rng)
     if fingers > 2:
         extra_p, extra_n = surface_contacts(obj, (fingers - 2) * count, rng)

@@ -221,6 +221,8 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", k
     -------
     (...) bool array.
     """
+    if not isinstance(grasp, Grasp):
+        raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
     require_choice(space, "space", ("wrench", "force"))
     require_choice(kernel, "kernel", KERNELS)
     cone = resolve_cone(cone)

@@ -23,7 +23,7 @@ from scipy.optimize import linprog
 from .._validate import require_bool, require_choice, require_int, require_seed
 from ..evaluation import Evaluation
 from ..grasp import Grasp
-from ..units import unit_free
+from ..units import normalised, unit_free, unit_scales
 from ._conic import clarabel_solve
 from ..wrench import grasp_maps
 
@@ -368,7 +368,9 @@ def _refine(G, n, tangents, mu, fmax, fmin, u, norm, iterations=12, tol=1e-12):
 def exact_radius(grasp: Grasp, norm: str = "linf", space: str = "wrench") -> np.ndarray:
     """(...) float: the largest r with the cross-polytope of radius r inside the exact GWS (SOCP)."""
     require_choice(norm, "norm", NORMS)
-    return _radii(_contact_data(grasp, space), norm).reshape(grasp.batch_shape)
+    require_choice(space, "space", ("wrench", "force"))
+    F, L = unit_scales(grasp)  # computed in normalised units, reported in the user's (units.py)
+    return _radii(_contact_data(normalised(grasp, F, L), space), norm).reshape(grasp.batch_shape) * F
 
 
 def _radii(data, norm):

@@ -221,17 +221,22 @@ def _lp_verdicts(vertices: np.ndarray, norm: str) -> np.ndarray:
     return np.array([lp_force_closure(g) for g in groups], dtype=bool)
 
 
-def polyhedral_epsilon(grasp: Grasp, sides: int = 6, norm: str = "linf", space: str = "wrench",
+def polyhedral_epsilon(grasp: Grasp, sides: int | None = None, norm: str = "linf", space: str = "wrench",
                        circumscribed: bool = False) -> np.ndarray:
-    """Ferrari-Canny epsilon of every grasp's polyhedral GWS, (...) float array."""
-    vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)
-    return _epsilons(vertices, norm).reshape(grasp.batch_shape)
+    """Ferrari-Canny epsilon of every grasp's polyhedral GWS, (...) float array (the quality of
+    :func:`evaluate_polyhedral`, with its checks)."""
+    return np.asarray(evaluate_polyhedral(grasp, sides, norm, space, "hull", circumscribed).quality)
 
 
-def polyhedral_force_closure(grasp: Grasp, sides: int = 6, norm: str = "linf", space: str = "wrench",
+def polyhedral_force_closure(grasp: Grasp, sides: int | None = None, norm: str = "linf", space: str = "wrench",
                              circumscribed: bool = False) -> np.ndarray:
-    """Exact force-closure verdicts of the pyramid model by linear programming, (...) bool."""
-    vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)
+    """Exact force-closure verdicts of the pyramid model by linear programming, (...) bool (no hull)."""
+    if not isinstance(grasp, Grasp):
+        raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
+    require_choice(norm, "norm", NORMS)
+    require_choice(space, "space", ("wrench", "force"))
+    sides = checked_sides(grasp, sides, norm)
+    vertices = wrench_vertices(grasp.reshape(-1), sides, space, require_bool(circumscribed, "circumscribed"))
     return _lp_verdicts(vertices, norm).reshape(grasp.batch_shape)
 
 
