@@ -5,6 +5,8 @@ many more examples (HYPOTHESIS_PROFILE=fuzz) and prints the outcome counts."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from conftest import OUTCOMES
@@ -72,8 +74,10 @@ EXAMPLES = {"ellipsoid": (25, 12_000), "polyhedral": (10, 1_000), "exact": (10, 
 
 
 def examples(kind):
-    """Hypothesis settings with the example count of this law for the active profile."""
+    """Hypothesis settings with the example count of this law for the active profile (the fuzz
+    counts times FUZZ_SCALE, 1 by default)."""
     quick, fuzz = EXAMPLES[kind]
+    fuzz = max(1, int(fuzz * float(os.environ.get("FUZZ_SCALE", "1"))))
     return settings(max_examples=fuzz if settings().max_examples > 100 else quick)
 
 
@@ -336,3 +340,51 @@ def test_forces_beyond_the_supported_range_are_a_clear_error():
                              ([1.0, 1.0, 1.0, 1e-260], r"max_force must lie within a factor 1e\+250")):
         with pytest.raises(ValueError, match=words):
             evaluate(Grasp(-0.05 * n, n, 0.5, max_force=max_force), "ellipsoid")
+
+
+#: Values each option is drawn from, valid and invalid mixed (None: leave the option out).
+OPTION_VALUES = {
+    "ellipsoid": {"cone": ["paper", "single", "tight", [(1.0, 0.4, 0.5), (0.5, 1.0, 0.5)], "cubic", [(1.0, -1.0, 1.0)]],
+                  "space": ["wrench", "force", "torque"], "confocal": ["exact", "paper", 2],
+                  "early_rejection": [True, False, "no"], "kernel": ["auto", "numba", "numpy", "gpu"],
+                  "weights": ["uniform", "optimal", "best"], "scaling": [True, False, 1],
+                  "refine": [True, False, "yes"]},
+    "polyhedral": {"sides": [3, 4, 2, 6.5, 10**9], "norm": ["linf", "l1", "l2"], "space": ["wrench", "force"],
+                   "test": ["hull", "lp", "qp"], "circumscribed": [True, False, "no"]},
+    "exact": {"norm": ["linf", "l1", "l3"], "space": ["wrench", "force"], "samples": [50, 0, 10**8],
+              "starts": [2, -1], "rounds": [5, -1], "polish": [0, 1, -2], "bound": ["axes", "pyramid", "box"],
+              "sides": [3, 4, 2], "seed": [0, 7, "x", -1], "refine": [True, False, "no"]},
+    "sound": {"space": ["wrench", "force", "both"], "inner": ["all", "threshold", "sqrt", "certificate", "outer"],
+              "scaling_rounds": [0, 2, -1, 2.5]},
+}
+
+
+@methods
+def test_any_option_combination_gives_an_answer_or_names_an_option(method):
+    """Random combinations of valid and invalid options: finite results, or a ValueError that names
+    one of the options given (options that cannot go together are errors, never ignored)."""
+    names = sorted(OPTION_VALUES[method])
+    choice = st.fixed_dictionaries({name: st.sampled_from([None] + OPTION_VALUES[method][name]) for name in names})
+
+    @examples(method)
+    @given(specs(method, max_contacts=min(3, MAX_CONTACTS[method]), max_batch=2, min_contacts=2), choice)
+    def law(spec, drawn):
+        options = {name: value for name, value in drawn.items() if value is not None}
+        if method == "exact":
+            options.setdefault("samples", 50)
+            options.setdefault("starts", 2)
+            options.setdefault("rounds", 5)
+        grasp = spec.grasp()
+        try:
+            ev = evaluate(grasp, method, **options)
+        except ValueError as error:
+            message = str(error)
+            assert any(name in message for name in options) or "cone" in message, message
+            OUTCOMES["option combinations", method, "ValueError naming an option"] += 1
+            return
+        q = np.asarray(ev.quality)
+        assert q.shape == grasp.batch_shape and np.all(np.isfinite(q))
+        assert np.array_equal(np.asarray(ev.force_closure), q > 0.0) or method == "exact"
+        OUTCOMES["option combinations", method, "finite answer"] += 1
+
+    law()

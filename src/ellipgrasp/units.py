@@ -2,7 +2,7 @@
 
 Per grasp, forces are divided by ``F`` = the power of two nearest the largest ``max_force``, and
 lengths by ``L`` = the power of two nearest the largest contact distance from the reference point
-(``points - center``), with ``torque_scale`` multiplied by ``L`` so that the torque rows
+(``points - center``; its largest coordinate), with ``torque_scale`` multiplied by ``L`` so that the torque rows
 ``torque_scale * (p - center) x f`` are unchanged. Division by a power of two is exact in floating
 point, so the normalised problem is the user's problem, bit for bit, with forces and lengths of
 order 1: every tolerance inside a method is then relative, verdicts do not depend on the force or
@@ -60,7 +60,7 @@ def unit_scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.
     largest = np.max(grasp.max_force, axis=-1)
     if batch_wide:
         largest = np.full(largest.shape, np.max(largest) if largest.size else 1.0)
-    arm = np.max(np.linalg.norm(grasp.relative_points, axis=-1), axis=-1)
+    arm = np.max(np.abs(grasp.relative_points), axis=(-2, -1))  # the largest coordinate: no overflow
     return power_of_two(largest), power_of_two(arm)
 
 

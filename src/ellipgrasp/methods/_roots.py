@@ -66,13 +66,13 @@ def confocal_gap(mu: np.ndarray, g: np.ndarray, target: np.ndarray) -> np.ndarra
 
     def psi(x):  # 1/f - 1/target, increasing in x
         x = x[..., None]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             terms = np.where(g2 > 0.0, g2 / (gap + x), 0.0)
-            dterms = np.where(g2 > 0.0, g2 / (gap + x) ** 2, 0.0)
-        f = np.sum(terms, axis=-1)
-        df = -np.sum(dterms, axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return 1.0 / f - 1.0 / target, -df / (f * f)
+            f = np.sum(terms, axis=-1)
+            # psi' = sum_k g2_k / (gap_k + x)^2 / f^2 = sum_k (term_k / f)^2 / g2_k: no overflow near the pole
+            share = terms / f[..., None]
+            slope = np.sum(np.where(g2 > 0.0, share * share / np.where(g2 > 0.0, g2, 1.0), 0.0), axis=-1)
+            return 1.0 / f - 1.0 / target, slope
 
     # The root exists on this branch unless f(0+) (finite only when bottom == 0) is below target.
     with np.errstate(divide="ignore", invalid="ignore"):
