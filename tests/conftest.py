@@ -12,7 +12,7 @@ from ellipgrasp import Grasp
 # "quick" runs in `make test`; "fuzz" (HYPOTHESIS_PROFILE=fuzz, `make fuzz`) is the long run.
 settings.register_profile("quick", max_examples=25, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-settings.register_profile("fuzz", max_examples=int(os.environ.get("FUZZ_EXAMPLES", "4000")), deadline=None,
+settings.register_profile("fuzz", max_examples=int(os.environ.get("FUZZ_EXAMPLES", "4000")), deadline=120_000,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "quick"))
 
@@ -26,7 +26,8 @@ def pytest_terminal_summary(terminalreporter):
     terminalreporter.section("property-test outcomes (examples per law, method and outcome)")
     for (law, method, outcome), count in sorted(OUTCOMES.items()):
         terminalreporter.write_line(f"{count:8d}  {law:24s} {method:11s} {outcome}")
-    terminalreporter.write_line(f"{sum(OUTCOMES.values()):8d}  examples in all")
+    examples = sum(count for (_, _, outcome), count in OUTCOMES.items() if not outcome.startswith("grasps:"))
+    terminalreporter.write_line(f"{examples:8d}  examples in all (the 'grasps:' lines count the grasps in them)")
 
 
 def random_grasps(count, contacts, seed=0, friction=0.5, max_force=5.0, spread=0.3, torque_scale=1.0):

@@ -48,9 +48,14 @@ def run(method, grasp, law):
     assert np.all(q[fc] > 0.0), "force closure with a quality <= 0"
     if method != "exact":  # exact: the verdict is the SOCP's, the quality a search's upper bound
         assert np.all(q[~fc] <= 0.0), "not force closure with a quality > 0"
-    OUTCOMES[law, method, f"{int(fc.sum())} FC / {fc.size - int(fc.sum())} not"] += 0
-    OUTCOMES[law, method, "finite, contract holds"] += 1
+    OUTCOMES[law, method, "grasps: force closure"] += int(fc.sum())
+    OUTCOMES[law, method, "grasps: not force closure"] += fc.size - int(fc.sum())
     return fc, q
+
+
+def counted(law, method):
+    """Count one example of a law (the outcome counts of `make fuzz`)."""
+    OUTCOMES[law, method, "examples, law holds"] += 1
 
 
 def wrench_scale(grasp):
@@ -97,6 +102,7 @@ def test_valid_input_gives_finite_results_of_the_batch_shape(method):
     @given(specs(method))
     def law(spec):
         run(method, spec.grasp(), "finite")
+        counted("finite", method)
 
     law()
 
@@ -115,6 +121,7 @@ def test_batch_equals_loop(method):
         singles = [run(method, grasp[i], "batch = loop") for i in range(grasp.batch_shape[0])]
         assert_same(method, grasp, (fc, q), (np.array([s[0] for s in singles]), np.array([s[1] for s in singles])),
                     factor=1e-3 if method != "exact" else 1.0)
+        counted("batch = loop", method)
 
     law()
 
@@ -135,6 +142,7 @@ def test_contact_order_does_not_matter(method):
                               **({"tangents": grasp.tangents[..., order, :]} if grasp.dim == 3 else {}))
         assert_same(method, grasp, run(method, grasp, "contact order"), run(method, permuted, "contact order"),
                     tolerance=SEARCH_TOLERANCE)
+        counted("contact order", method)
 
     law()
 
@@ -156,6 +164,7 @@ def test_rigid_motion_changes_nothing(method):
                            center=shift)
         assert_same(method, grasp, run(method, grasp, "rigid motion"), run(method, moved, "rigid motion"),
                     factor=10.0, tolerance=SEARCH_TOLERANCE)
+        counted("rigid motion", method)
 
     law()
 
@@ -179,6 +188,7 @@ def test_force_and_length_units_do_not_matter(method):
         t = 10.0**ten_power
         fc4, q4 = run(method, spec.grasp(max_force=spec.max_force * t, min_force=spec.min_force * t), "units")
         assert_same(method, grasp, (fc, q), (fc4, q4 / t), tolerance=SEARCH_TOLERANCE)
+        counted("units", method)
 
     law()
 
@@ -192,6 +202,7 @@ def test_rank_deficient_grasps_are_never_force_closure(method):
     def law(spec):
         fc, q = run(method, spec.grasp(), "rank deficient")
         assert not np.any(fc), q
+        counted("rank deficient", method)
 
     law()
 
@@ -207,6 +218,7 @@ def test_sound_implies_exact_and_bounds_its_epsilon():
         fc_exact, q_exact = run("exact", grasp, "sound => exact")
         assert np.all(fc_exact[fc_sound])
         assert np.all(q_sound <= q_exact + 1e-9 * wrench_scale(grasp))
+        counted("sound => exact", "sound+exact")
 
     law()
 
@@ -227,7 +239,7 @@ def test_more_pyramid_sides_approach_epsilon_from_below():
             previous = q
         exact = np.maximum(np.asarray(evaluate(grasp, "exact", **FAST["exact"]).quality), 0.0)
         assert np.all(np.maximum(previous, 0.0) <= exact + 1e-6 * wrench_scale(grasp))
-        OUTCOMES["pyramid sides", "polyhedral", "monotone, below exact"] += 1
+        counted("pyramid sides", "polyhedral")
 
     law()
 
