@@ -101,8 +101,13 @@ def test_screening_scores_are_exact_above_the_floor_and_bounds_below():
     exact = evaluate(g, early_rejection=True)
     args = (g.points, g.normals, obj.center, obj.torque_scale, 0.5, 5.0)
     quality, verdict = screening_scores(*args)
-    np.testing.assert_array_equal(verdict, exact.force_closure)
-    np.testing.assert_allclose(quality, exact.quality, rtol=1e-12)
+    kept = ~np.isnan(quality)  # grasps the kernel would leave to the reference are NaN (docstring)
+    assert kept.sum() >= 0.998 * kept.size
+    np.testing.assert_array_equal(verdict[kept], exact.force_closure[kept])
+    assert not np.any(verdict[~kept])
+    np.testing.assert_allclose(quality[kept], exact.quality[kept], rtol=1e-12)
+    g, exact = g[kept], exact[kept]
+    args = (g.points, g.normals, obj.center, obj.torque_scale, 0.5, 5.0)
     fc = exact.force_closure
     floor = float(np.median(exact.quality[fc]))
     quality, verdict = screening_scores(*args, floor=floor)

@@ -400,3 +400,25 @@ def test_any_option_combination_gives_an_answer_or_names_an_option(method):
         OUTCOMES["option combinations", method, "finite answer"] += 1
 
     law()
+
+
+def test_kernels_equal_the_numpy_reference_on_every_kind_of_grasp():
+    """The compiled kernels and the numpy reference give the same verdicts, the same flat
+    combinations (infinite e) and the same values on every layout, degenerate ones included."""
+
+    @examples("ellipsoid")
+    @given(grasp_specs(max_contacts=5, spatial_only=True, max_batch=3), st.booleans())
+    def law(spec, early):
+        grasp = spec.grasp()
+        compiled = evaluate(grasp, kernel="numba", early_rejection=early)
+        reference = evaluate(grasp, kernel="numpy", early_rejection=early)
+        assert np.array_equal(compiled.force_closure, reference.force_closure)
+        scale = wrench_scale(grasp)
+        assert np.all(np.abs(compiled.quality - reference.quality) <= 1e-9 * scale + 1e-9 * np.abs(reference.quality))
+        if not early:
+            assert np.array_equal(np.isfinite(compiled.combination_e), np.isfinite(reference.combination_e))
+            finite = np.isfinite(reference.combination_e)
+            assert np.allclose(compiled.combination_e[finite], reference.combination_e[finite], rtol=1e-8, atol=1e-12)
+        counted("kernels = reference", "ellipsoid")
+
+    law()

@@ -326,6 +326,10 @@ def _confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
         else:
             settled = f / f1 >= POLE_GAP * (abs(x) + scale)
             break
+    # An iteration that ends away from f = level found no root on the branch (c has no component
+    # along the shortest axis): the reference takes that axis as the direction; leave it to it.
+    if settled and not abs(f - level) <= 1e-6 * level:
+        settled = False
     return settled
 
 
