@@ -62,6 +62,22 @@ def grasp_maps(grasp: Grasp, space: str = "wrench") -> np.ndarray:
     return np.concatenate([eye, torque], axis=-2)
 
 
+#: A grasp wrench space is flat (rank-deficient) when the smallest singular value of the D x (m d)
+#: matrix [G_1 ... G_m] is below this share of its largest (two hard contacts, collinear contacts).
+RANK_TOLERANCE = 1e-9
+
+
+def rank_deficient(grasp: Grasp, space: str = "wrench") -> np.ndarray:
+    """(...) bool: whether each grasp's wrench space is flat (:data:`RANK_TOLERANCE`); such a grasp
+    is never force closure, whatever its forces."""
+    G = grasp_maps(grasp, space)  # (..., m, D, d)
+    stacked = np.swapaxes(G, -3, -2).reshape(G.shape[:-3] + (G.shape[-2], -1))  # (..., D, m d)
+    singular = np.linalg.svd(stacked, compute_uv=False)
+    if singular.shape[-1] < stacked.shape[-2]:  # fewer columns than rows: rank < D
+        return np.ones(grasp.batch_shape, dtype=bool)
+    return singular[..., -1] <= RANK_TOLERANCE * singular[..., 0]
+
+
 def contact_wrenches(grasp: Grasp, forces: np.ndarray, space: str = "wrench") -> np.ndarray:
     """Wrenches of given contact forces.
 

@@ -43,6 +43,8 @@ D <= 6 and m <= 20. The reported quality is the computed distance minus the roun
 of the exact epsilon, and force closure is reported only where it is positive. A rank-deficient
 GWS (two hard contacts, collinear contacts) has zero thickness in some direction, so its computed
 inner distance is at most the rounding error and its quality is negative: never force closure.
+Where no inner set holds the origin, the quality is at least ``-|w0|``, ``w0 = sum_i min_force_i
+G_i n_i``: w0 lies in W, so the distance from the origin to W is at most |w0| (a finite floor).
 
 (The GUIDE's inner family ``(sum_i beta_i M_i)^-1`` on the simplex is contained in threshold 1:
 the argument above needs only beta_i <= 1, and beta = 1 is the largest such choice.)
@@ -57,7 +59,7 @@ from ..cones import inscribed_ellipsoid, resolve_cone
 from ..evaluation import Evaluation
 from ..grasp import Grasp
 from ..units import unit_free
-from ..wrench import grasp_maps
+from ..wrench import grasp_maps, rank_deficient
 from ._scaling import search_scalings
 from .ellipsoid import contact_terms, optimal_weights, signed_distance, solve_symmetric
 
@@ -160,11 +162,15 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
     batch = grasp.batch_shape
     extras = {}
     best = np.full(flat.size, -np.inf)
+    # a flat GWS is never force closure: no scaling search there (on rounding-level values it would
+    # wander), so its quality is the unscaled inner distance, a deterministic lower bound
+    no_search = rank_deficient(flat, space)
     for kind in ("threshold", "sqrt"):
         if inner not in ("all", kind):
             continue
         t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), *c_i.shape[:2], scaling_rounds, lowest)
              if scaling_rounds else np.ones(c_i.shape[:2]))
+        t[no_search] = 1.0
         c, A_inv = _inner_ellipsoid(t, c_i, M_i, R_i, kind)
         d = signed_distance(A_inv, c)
         extras[f"{kind}_distance"] = d.reshape(batch)
@@ -174,10 +180,16 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
         B, m = c_i.shape[:2]
         phi = lambda t: optimal_weights(*_scaled(t, c_i, M_i)[::-1], iterations=30)[1]  # noqa: E731
         t = search_scalings(phi, B, m, scaling_rounds, lowest) if scaling_rounds else np.ones((B, m))
+        t[no_search] = 1.0
         d = _certificate(t, c_i, M_i, R_i)
         extras["certificate_radius"] = d.reshape(batch)
         extras["certificate_scalings"] = t.reshape(batch + (m,))
         best = np.maximum(best, d)
+    # the all-min-force wrench w0 lies in the exact GWS, so -|w0| <= epsilon too: a finite floor where no
+    # inner ellipsoid holds the origin (the certificate alone gives -inf there)
+    G = grasp_maps(flat, space)
+    pushed = np.linalg.norm(np.einsum("bmDd,bmd,bm->bD", G, flat.normals, flat.min_force), axis=-1)
+    best = np.maximum(best, -pushed)
     margin = ROUNDING_MARGIN * flat.contact_count * wrench_radius(flat, space)
     extras["rounding_margin"] = margin.reshape(batch)
     quality = (best - margin).reshape(batch)
