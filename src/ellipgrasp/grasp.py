@@ -244,10 +244,14 @@ class Grasp:
     def _replace(self, **arrays: np.ndarray) -> "Grasp":
         """The same grasp with some stored arrays replaced by already valid ones of the same shapes
         (no re-validation: for internal changes of units)."""
-        new = self._map(lambda a, tail: a)
-        for name, value in arrays.items():
-            value = np.array(value, dtype=np.float64, order="C")
-            value.setflags(write=False)
+        new = object.__new__(Grasp)
+        for name in self.__dataclass_fields__:
+            value = arrays.get(name)
+            if value is None:
+                value = getattr(self, name)
+            else:
+                value = np.asarray(value, dtype=np.float64, order="C")  # fresh arrays of the caller
+                value.setflags(write=False)
             object.__setattr__(new, name, value)
         return new
 

@@ -1,12 +1,12 @@
 """Unit-free evaluation: every method computes on a normalised grasp and reports in the user's units.
 
 Per grasp, forces are divided by ``F`` = the power of two nearest the largest ``max_force``, and
-lengths by ``L`` = the power of two nearest the largest contact distance from the reference point
-(``points - center``; its largest coordinate), with ``torque_scale`` multiplied by ``L`` so that the torque rows
-``torque_scale * (p - center) x f`` are unchanged. Division by a power of two is exact in floating
-point, so the normalised problem is the user's problem, bit for bit, with forces and lengths of
-order 1: every tolerance inside a method is then relative, verdicts do not depend on the force or
-length unit, and qualities (wrench units) are the normalised ones times ``F``, exactly.
+lengths by ``L`` = the power of two nearest the largest coordinate of ``points - center``, with
+``torque_scale`` multiplied by ``L`` so that the torque rows ``torque_scale * (p - center) x f`` are
+unchanged. Division by a power of two is exact in floating point, so the normalised problem is the
+user's problem, bit for bit, with forces and lengths of order 1: every tolerance inside a method is
+then relative, verdicts do not depend on the force or length unit, and qualities (wrench units)
+are the normalised ones times ``F``, exactly.
 
 Supported magnitudes: ``max_force`` (and ``min_force`` where > 0) within ``[1e-300, 1e300]`` and,
 inside one grasp, within a factor 1e250 of the grasp's largest; anything else is a ValueError.
@@ -15,6 +15,7 @@ inside one grasp, within a factor 1e250 of the grasp's largest; anything else is
 from __future__ import annotations
 
 import functools
+import math
 import inspect
 from typing import Any, Callable, Iterable
 
@@ -34,21 +35,31 @@ FORCE_SPREAD = 1e250
 def power_of_two(values: np.ndarray) -> np.ndarray:
     """The power of two nearest each positive value (1 where the value is 0); same shape."""
     values = np.asarray(values, dtype=np.float64)
+    if values.ndim == 0:  # one grasp: math.frexp is the cheap path
+        mantissa, exponent = math.frexp(float(values) if values > 0.0 else 1.0)
+        return np.asarray(math.ldexp(1.0, exponent - (mantissa < math.sqrt(0.5))))
     mantissa, exponent = np.frexp(np.where(values > 0.0, values, 1.0))
     return np.ldexp(1.0, exponent - (mantissa < np.sqrt(0.5)).astype(np.int64))
 
 
-def _check_force_range(grasp: Grasp) -> None:
-    largest = np.max(grasp.max_force, axis=-1)
-    if np.any(largest < FORCE_RANGE[0]) or np.any(largest > FORCE_RANGE[1]):
+def _check_force_range(grasp: Grasp, largest: np.ndarray) -> None:
+    """ValueError unless the force bounds lie in the supported range (``largest``: (...) the largest
+    max_force of each grasp). Whole-batch extremes first: the per-grasp test only where they fail."""
+    if not largest.size:
+        return
+    low, high = float(largest.min()), float(largest.max())
+    if low < FORCE_RANGE[0] or high > FORCE_RANGE[1]:
         raise ValueError(f"max_force must lie within [{FORCE_RANGE[0]:g}, {FORCE_RANGE[1]:g}] (float64's range with "
-                         f"room for the computation); got {float(np.min(largest)):.3g} .. {float(np.max(largest)):.3g}.")
+                         f"room for the computation); got {low:.3g} .. {high:.3g}.")
     for name in ("max_force", "min_force"):
         value = getattr(grasp, name)
+        positive = value[value > 0.0] if name == "min_force" else value
+        if not positive.size or float(positive.min()) * FORCE_SPREAD >= high:
+            continue
         small = (value > 0.0) & (value < largest[..., None] / FORCE_SPREAD)
         if np.any(small):
             raise ValueError(f"{name} must lie within a factor {FORCE_SPREAD:g} of the grasp's largest max_force; "
-                             f"got {float(np.min(value[small])):.3g} beside {float(np.max(largest)):.3g}.")
+                             f"got {float(np.min(value[small])):.3g} beside {high:.3g}.")
 
 
 def unit_scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -56,11 +67,12 @@ def unit_scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.
 
     ``batch_wide``: one force scale for the whole batch (for options in absolute force units).
     """
-    _check_force_range(grasp)
     largest = np.max(grasp.max_force, axis=-1)
+    _check_force_range(grasp, largest)
     if batch_wide:
         largest = np.full(largest.shape, np.max(largest) if largest.size else 1.0)
-    arm = np.max(np.abs(grasp.relative_points), axis=(-2, -1))  # the largest coordinate: no overflow
+    relative = grasp.points - grasp.center[..., None, :]
+    arm = np.max(np.abs(relative), axis=(-2, -1))  # the largest coordinate: no overflow
     return power_of_two(largest), power_of_two(arm)
 
 
@@ -73,15 +85,17 @@ def normalised(grasp: Grasp, force_scale: np.ndarray, length_scale: np.ndarray) 
     if not np.all(np.isfinite(gamma)) or np.any(gamma > MAX_TORQUE_ARM):
         raise ValueError(f"torque_scale times the largest contact distance from center must be <= {MAX_TORQUE_ARM:g} "
                          f"(squared in the wrench-space shapes); got {float(np.max(gamma)):.3g}.")
-    return grasp._replace(points=grasp.relative_points / L, center=np.zeros_like(grasp.center), torque_scale=gamma,
+    points = (grasp.points - grasp.center[..., None, :]) / L
+    return grasp._replace(points=points, center=np.zeros(grasp.center.shape), torque_scale=gamma,
                           max_force=grasp.max_force / F, min_force=grasp.min_force / F)
 
 
 def _rescaled(value: Any, force_scale: np.ndarray) -> Any:
     """value (batch shape, possibly with trailing axes) times the force scale."""
     value = np.asarray(value)
-    F = force_scale.reshape(force_scale.shape + (1,) * (value.ndim - force_scale.ndim))
-    return value * F
+    if force_scale.ndim == 0:  # one grasp: a scalar product is the cheap path
+        return value * float(force_scale)
+    return value * force_scale.reshape(force_scale.shape + (1,) * (value.ndim - force_scale.ndim))
 
 
 def unit_free(force_extras: Iterable[str] = (), scale_options: Callable[[dict, float], dict | None] | None = None,
@@ -102,11 +116,12 @@ def unit_free(force_extras: Iterable[str] = (), scale_options: Callable[[dict, f
         def wrapper(grasp: Grasp, *args: Any, **options: Any) -> Evaluation:
             if not isinstance(grasp, Grasp):
                 raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
-            try:
-                bound = signature.bind(grasp, *args, **options)
-            except TypeError as error:
-                raise ValueError(f"{method.__name__}: {error}.") from None
-            options = dict(list(bound.arguments.items())[1:])
+            if args:  # positional options: named by the signature (keyword calls skip this cost)
+                try:
+                    bound = signature.bind(grasp, *args, **options)
+                except TypeError as error:
+                    raise ValueError(f"{method.__name__}: {error}.") from None
+                options = dict(list(bound.arguments.items())[1:])
             F, L = unit_scales(grasp)
             given = options
             if scale_options is not None and scale_options(options, 1.0) is not None:
