@@ -62,17 +62,29 @@ def _check_force_range(grasp: Grasp, largest: np.ndarray) -> None:
                              f"got {float(np.min(value[small])):.3g} beside {high:.3g}.")
 
 
+def _row_max(values: np.ndarray, axes: int) -> np.ndarray:
+    """Maximum over the last ``axes`` axes; column by column where they are short (numpy's reduction
+    over a short last axis costs about 35 ns a row, the column loop a few)."""
+    rows = values.reshape(values.shape[:values.ndim - axes] + (-1,))
+    if rows.shape[-1] > 32 or rows.shape[-1] == 0:
+        return np.max(rows, axis=-1)
+    out = rows[..., 0].copy()
+    for k in range(1, rows.shape[-1]):
+        np.maximum(out, rows[..., k], out=out)
+    return out
+
+
 def unit_scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Force scale F and length scale L of each grasp, (...) powers of two (see the module docstring).
 
     ``batch_wide``: one force scale for the whole batch (for options in absolute force units).
     """
-    largest = np.max(grasp.max_force, axis=-1)
+    largest = _row_max(grasp.max_force, 1)
     _check_force_range(grasp, largest)
     if batch_wide:
         largest = np.full(largest.shape, np.max(largest) if largest.size else 1.0)
     relative = grasp.points - grasp.center[..., None, :]
-    arm = np.max(np.abs(relative), axis=(-2, -1))  # the largest coordinate: no overflow
+    arm = _row_max(np.abs(relative), 2)  # the largest coordinate: no overflow
     return power_of_two(largest), power_of_two(arm)
 
 
