@@ -14,7 +14,7 @@ from ellipgrasp.plan import antipodal_partners, hull_depth, plan_grasps, Surface
 
 def test_planned_grasps_are_on_the_sphere_distinct_and_scored_like_evaluate():
     obj = resolve_object("icosphere")  # radius 0.05 at the origin
-    result = plan_grasps(obj, fingers=4, top=4, time_budget=0.4, seed=1, sides=4)
+    result = plan_grasps(obj, fingers=4, top=4, rounds=8, seed=1, sides=4)
     assert len(result.grasps) == 4 and result.evaluated > 1000
     qualities = [p.quality for p in result.grasps]
     assert qualities == sorted(qualities, reverse=True) and all(p.force_closure for p in result.grasps)
@@ -44,7 +44,7 @@ def test_planner_reaches_the_tetrahedral_grasp_of_a_sphere():
     t = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3.0)
     tetra = Grasp(obj.center + 0.05 * t, -t, 0.5, 5.0, torque_scale=obj.torque_scale, center=obj.center)
     reference = float(evaluate(tetra).quality)
-    best = plan_grasps(obj, fingers=4, top=1, time_budget=0.5, seed=2, check=False).grasps[0].quality
+    best = plan_grasps(obj, fingers=4, top=1, rounds=10, seed=2, check=False).grasps[0].quality
     assert 0.95 * reference <= best <= 1.01 * reference
 
 
@@ -71,7 +71,7 @@ def test_bad_plan_arguments_name_themselves(kwargs, message):
 
 
 def test_plan_cli_json_is_a_grasp_file(tmp_path, capsys):
-    assert main(["plan", "box", "--fingers", "3", "--top", "2", "--time-budget", "0.2", "--sides", "4",
+    assert main(["plan", "box", "--fingers", "3", "--top", "2", "--rounds", "3", "--sides", "4",
                  "--format", "json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["units"] == "metres" and len(out["grasps"]) == 2
@@ -86,7 +86,7 @@ def test_plan_cli_json_is_a_grasp_file(tmp_path, capsys):
 
 
 def test_plan_cli_table_and_bad_mesh(tmp_path, capsys):
-    assert main(["plan", "capsule", "--top", "1", "--time-budget", "0.2", "--no-check"]) == 0
+    assert main(["plan", "capsule", "--top", "1", "--rounds", "3", "--no-check"]) == 0
     text = capsys.readouterr().out
     assert "units guessed: metres" in text and "grasp 1:" in text
     bad = tmp_path / "broken.stl"
@@ -119,7 +119,7 @@ def test_the_reachable_cloud_keeps_to_the_outside_of_a_torus():
     # points near the flat top and bottom of the hull come within sqrt(2 x 0.02 x reach) of 0.05
     radial = np.linalg.norm(outside.points[:, :2], axis=1)
     assert radial.min() > 0.04 and np.linalg.norm(anywhere.points[:, :2], axis=1).min() < 0.031
-    result = plan_grasps(obj, fingers=3, top=1, time_budget=0.2, check=False)
+    result = plan_grasps(obj, fingers=3, top=1, rounds=5, check=False)
     assert np.all(hull_depth(obj, result.grasps[0].grasp.points) <= 0.01 * extent * (1 + 1e-9))
     assert result.settings["reach"] == 0.01
 
@@ -161,5 +161,5 @@ def test_a_reach_that_leaves_too_few_points_names_itself():
     obj = mesh_object(trimesh.Trimesh(np.array(vertices), np.array(faces), process=False), "dented cube")
     assert obj.watertight and obj.mesh.volume > 0
     with pytest.raises(ValueError, match="reach 0.0 leaves"):
-        plan_grasps(obj, reach=0.0, check=False, time_budget=0.1)
-    assert plan_grasps(obj, fingers=3, top=1, reach=None, check=False, time_budget=0.1).grasps
+        plan_grasps(obj, reach=0.0, check=False, rounds=1)
+    assert plan_grasps(obj, fingers=3, top=1, reach=None, check=False, rounds=3).grasps
