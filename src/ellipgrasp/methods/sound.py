@@ -68,10 +68,10 @@ INNER = ("all", "threshold", "sqrt", "certificate")
 ROUNDING_MARGIN = 1e-6
 
 
-def wrench_radius(grasp: Grasp, space: str = "wrench") -> np.ndarray:
+def wrench_radius(grasp: Grasp, space: str = "wrench", maps: np.ndarray | None = None) -> np.ndarray:
     """R_W (...): ``sum_i max_force_i sqrt(1 + mu_i^2) ||G_i||_2``, a ball about the origin that holds
-    the exact GWS (wrench units)."""
-    G = grasp_maps(grasp, space)
+    the exact GWS (wrench units); ``maps``: the grasp maps where already computed."""
+    G = grasp_maps(grasp, space) if maps is None else maps
     norms = np.linalg.norm(G, ord=2, axis=(-2, -1))  # (..., m)
     return np.sum(grasp.max_force * np.sqrt(1.0 + grasp.friction**2) * norms, axis=-1)
 
@@ -190,7 +190,7 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
     G = grasp_maps(flat, space)
     pushed = np.linalg.norm(np.einsum("bmDd,bmd,bm->bD", G, flat.normals, flat.min_force), axis=-1)
     best = np.maximum(best, -pushed)
-    margin = ROUNDING_MARGIN * flat.contact_count * wrench_radius(flat, space)
+    margin = ROUNDING_MARGIN * flat.contact_count * wrench_radius(flat, space, G)
     extras["rounding_margin"] = margin.reshape(batch)
     quality = (best - margin).reshape(batch)
     options = {"space": space, "inner": inner, "scaling_rounds": scaling_rounds}
