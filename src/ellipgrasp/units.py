@@ -79,17 +79,31 @@ def unit_scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.
 
     ``batch_wide``: one force scale for the whole batch (for options in absolute force units).
     """
+    return _scales(grasp, batch_wide)[:2]
+
+
+def _scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`unit_scales` and the (..., m, d) contact positions relative to ``center`` it measured."""
     largest = _row_max(grasp.max_force, 1)
     _check_force_range(grasp, largest)
     if batch_wide:
         largest = np.full(largest.shape, np.max(largest) if largest.size else 1.0)
     relative = grasp.points - grasp.center[..., None, :]
     arm = _row_max(np.abs(relative), 2)  # the largest coordinate: no overflow
-    return power_of_two(largest), power_of_two(arm)
+    return power_of_two(largest), power_of_two(arm), relative
 
 
-def normalised(grasp: Grasp, force_scale: np.ndarray, length_scale: np.ndarray) -> Grasp:
-    """The grasp in units of ``force_scale`` and ``length_scale`` (batch-shaped), reference point at 0."""
+def to_unit_free(grasp: Grasp, batch_wide: bool = False) -> tuple[Grasp, np.ndarray]:
+    """The normalised grasp and its (...) force scale F: one pass of :func:`unit_scales` and
+    :func:`normalised`."""
+    F, L, relative = _scales(grasp, batch_wide)
+    return normalised(grasp, F, L, relative), F
+
+
+def normalised(grasp: Grasp, force_scale: np.ndarray, length_scale: np.ndarray,
+               relative: np.ndarray | None = None) -> Grasp:
+    """The grasp in units of ``force_scale`` and ``length_scale`` (batch-shaped), reference point at 0
+    (``relative``: ``points - center`` where already computed)."""
     F = force_scale[..., None]
     L = length_scale[..., None, None]
     with np.errstate(over="ignore"):
@@ -97,7 +111,7 @@ def normalised(grasp: Grasp, force_scale: np.ndarray, length_scale: np.ndarray) 
     if not np.all(np.isfinite(gamma)) or np.any(gamma > MAX_TORQUE_ARM):
         raise ValueError(f"torque_scale times the largest contact distance from center must be <= {MAX_TORQUE_ARM:g} "
                          f"(squared in the wrench-space shapes); got {float(np.max(gamma)):.3g}.")
-    points = (grasp.points - grasp.center[..., None, :]) / L
+    points = (grasp.points - grasp.center[..., None, :] if relative is None else relative) / L
     return grasp._replace(points=points, center=np.zeros(grasp.center.shape), torque_scale=gamma,
                           max_force=grasp.max_force / F, min_force=grasp.min_force / F)
 
@@ -134,12 +148,12 @@ def unit_free(force_extras: Iterable[str] = (), scale_options: Callable[[dict, f
                 except TypeError as error:
                     raise ValueError(f"{method.__name__}: {error}.") from None
                 options = dict(list(bound.arguments.items())[1:])
-            F, L = unit_scales(grasp)
             given = options
-            if scale_options is not None and scale_options(options, 1.0) is not None:
-                F, L = unit_scales(grasp, batch_wide=True)
+            batch_wide = scale_options is not None and scale_options(options, 1.0) is not None
+            unit_grasp, F = to_unit_free(grasp, batch_wide)
+            if batch_wide:
                 options = scale_options(options, float(F.reshape(-1)[0]) if F.size else 1.0)
-            result = method(normalised(grasp, F, L), **options)
+            result = method(unit_grasp, **options)
             recorded = dict(result.options)
             for key in given:  # options in force units are reported as given
                 if options[key] is not given[key] and key in recorded:

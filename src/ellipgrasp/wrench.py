@@ -78,6 +78,15 @@ def rank_deficient(grasp: Grasp, space: str = "wrench") -> np.ndarray:
     return singular[..., -1] <= RANK_TOLERANCE * singular[..., 0]
 
 
+def min_force_wrench(maps: np.ndarray, normals: np.ndarray, min_force: np.ndarray) -> np.ndarray:
+    """(..., D) w0 = sum_i min_force_i G_i n_i, the wrench of every contact pushing at its least
+    normal force: a point of the exact GWS (so -|w0| is a lower bound of its signed epsilon).
+
+    maps (..., m, D, d) from :func:`grasp_maps`, normals (..., m, d), min_force (..., m).
+    """
+    return np.einsum("...mDd,...md,...m->...D", maps, normals, min_force)
+
+
 def contact_wrenches(grasp: Grasp, forces: np.ndarray, space: str = "wrench") -> np.ndarray:
     """Wrenches of given contact forces.
 

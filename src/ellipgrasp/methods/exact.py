@@ -23,9 +23,9 @@ from scipy.optimize import linprog
 from .._validate import require_bool, require_choice, require_int, require_seed
 from ..evaluation import Evaluation
 from ..grasp import Grasp
-from ..units import normalised, unit_free, unit_scales
+from ..units import to_unit_free, unit_free
 from ._conic import clarabel_solve
-from ..wrench import grasp_maps
+from ..wrench import grasp_maps, min_force_wrench
 
 NORMS = ("linf", "l1")
 BOUNDS = ("axes", "pyramid")
@@ -369,8 +369,8 @@ def exact_radius(grasp: Grasp, norm: str = "linf", space: str = "wrench") -> np.
     """(...) float: the largest r with the cross-polytope of radius r inside the exact GWS (SOCP)."""
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", ("wrench", "force"))
-    F, L = unit_scales(grasp)  # computed in normalised units, reported in the user's (units.py)
-    return _radii(_contact_data(normalised(grasp, F, L), space), norm).reshape(grasp.batch_shape) * F
+    unit_grasp, F = to_unit_free(grasp)  # computed in normalised units, reported in the user's (units.py)
+    return _radii(_contact_data(unit_grasp, space), norm).reshape(grasp.batch_shape) * F
 
 
 def _radii(data, norm):
@@ -453,8 +453,8 @@ def evaluate_exact(
     epsilon = np.where(verdict, epsilon, np.minimum(epsilon, 0.0))
     D = direction.shape[-1]
     # not force closure: with min_force 0 the origin lies in the GWS (all forces 0), so epsilon is 0
-    # otherwise the all-min-force wrench w0 = sum_i min_force_i G_i n_i lies in the GWS: -|w0| <= epsilon
-    pushed = np.linalg.norm(np.einsum("bmDd,bmd,bm->bD", data[0], data[1], data[5]), axis=-1)
+    # otherwise the all-min-force wrench w0 lies in the GWS: -|w0| <= epsilon
+    pushed = np.linalg.norm(min_force_wrench(data[0], data[1], data[5]), axis=-1)
     lower = np.where(verdict, radius / np.sqrt(D), -pushed.reshape(grasp.batch_shape))
     if bound == "pyramid":
         from .polyhedral import evaluate_polyhedral

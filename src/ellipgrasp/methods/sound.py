@@ -59,7 +59,7 @@ from ..cones import inscribed_ellipsoid, resolve_cone
 from ..evaluation import Evaluation
 from ..grasp import Grasp
 from ..units import unit_free
-from ..wrench import grasp_maps, rank_deficient
+from ..wrench import grasp_maps, min_force_wrench, rank_deficient
 from ._scaling import search_scalings
 from .ellipsoid import contact_terms, optimal_weights, signed_distance, solve_symmetric
 
@@ -188,7 +188,7 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
     # the all-min-force wrench w0 lies in the exact GWS, so -|w0| <= epsilon too: a finite floor where no
     # inner ellipsoid holds the origin (the certificate alone gives -inf there)
     G = grasp_maps(flat, space)
-    pushed = np.linalg.norm(np.einsum("bmDd,bmd,bm->bD", G, flat.normals, flat.min_force), axis=-1)
+    pushed = np.linalg.norm(min_force_wrench(G, flat.normals, flat.min_force), axis=-1)
     best = np.maximum(best, -pushed)
     margin = ROUNDING_MARGIN * flat.contact_count * wrench_radius(flat, space, G)
     extras["rounding_margin"] = margin.reshape(batch)
