@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from ellipgrasp.mesh import SHAPES, resolve_object
-from ellipgrasp.plan import plan_grasps
+from ellipgrasp.mesh.planning import plan_grasps
 
 
 def main() -> int:

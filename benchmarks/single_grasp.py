@@ -15,8 +15,8 @@ import scipy
 import ellipgrasp
 from ellipgrasp import evaluate
 from ellipgrasp.mesh import demo_object, facet_grasps
-from ellipgrasp.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
-from ellipgrasp.timing import format_seconds, median_seconds
+from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
+from ellipgrasp.studies.timing import format_seconds, median_seconds
 
 
 def main() -> None:

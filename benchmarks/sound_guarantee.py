@@ -48,7 +48,7 @@ def main() -> None:
         yes = np.flatnonzero(sound.force_closure)
         accepted += yes.size
         if yes.size:
-            exact_fc = evaluate(g[yes], "exact", samples=1, starts=1, rounds=0, refine=False).force_closure
+            exact_fc = evaluate(g[yes], "exact", samples=1, starts=1, rounds=0, polish=0).force_closure
             false_positive += int(np.sum(~exact_fc))
         if done < args.exact_sample:
             part = min(count, 200)

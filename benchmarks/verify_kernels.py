@@ -13,11 +13,10 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, __file__.rsplit("/", 2)[0] + "/tests")
-from conftest import random_grasps  # noqa: E402
+from ellipgrasp.testing import random_grasps
 
-from ellipgrasp import evaluate  # noqa: E402
-from ellipgrasp.mesh import demo_object, facet_grasps  # noqa: E402
+from ellipgrasp import evaluate
+from ellipgrasp.mesh import demo_object, facet_grasps
 
 KEYS = ("quality", "d1", "d2", "distance", "combination_e", "combination_d1", "combination_d2", "combination_distance")
 

@@ -1,4 +1,4 @@
-"""Shared helpers: seeded random grasps, Hypothesis profiles and the outcome counts of the laws."""
+"""Hypothesis profiles, the outcome counts of the laws and the rng fixture (shared grasps: ellipgrasp.testing)."""
 
 import collections
 import os
@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
-from ellipgrasp import Grasp
 
 # "quick" runs in `make test`; "fuzz" (HYPOTHESIS_PROFILE=fuzz, `make fuzz`) is the long run.
 settings.register_profile("quick", max_examples=25, deadline=None, derandomize=True,
@@ -28,24 +27,6 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.write_line(f"{count:8d}  {law:24s} {method:11s} {outcome}")
     examples = sum(count for (_, _, outcome), count in OUTCOMES.items() if not outcome.startswith("grasps:"))
     terminalreporter.write_line(f"{examples:8d}  examples in all (the 'grasps:' lines count the grasps in them)")
-
-
-def random_grasps(count, contacts, seed=0, friction=0.5, max_force=5.0, spread=0.3, torque_scale=1.0):
-    """Contacts on the unit sphere with inward normals tilted at random (spatial)."""
-    rng = np.random.default_rng(seed)
-    p = rng.normal(size=(count, contacts, 3))
-    p /= np.linalg.norm(p, axis=-1, keepdims=True)
-    n = -p + spread * rng.normal(size=p.shape)
-    n /= np.linalg.norm(n, axis=-1, keepdims=True)
-    return Grasp(p, n, friction, max_force=max_force, torque_scale=torque_scale)
-
-
-def random_rotation(rng):
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
 
 
 @pytest.fixture

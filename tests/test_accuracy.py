@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ellipgrasp.accuracy import compare
+from ellipgrasp.studies.accuracy import compare
 from ellipgrasp.cli import main
 
 
@@ -27,7 +27,7 @@ def test_quick_study_writes_report(tmp_path, capsys):
     out = tmp_path / "acc"
     assert main(["accuracy", "--quick", "--out", str(out), "--no-progress"]) == 0
     results = json.loads((out / "results.json").read_text())
-    from ellipgrasp.accuracy import MODELS
+    from ellipgrasp.studies.accuracy import MODELS
 
     assert [h["model"] for h in results["headline"]] == list(MODELS)
     sound = [r for r in results["rows"] if r["model"].startswith("sound")]

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from conftest import random_grasps
+from ellipgrasp.testing import random_grasps
 from ellipgrasp import evaluate, evaluate_stream
 from ellipgrasp.cli import main
 from ellipgrasp.mesh import distinct_choices

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ellipgrasp.cli import build_parser, main
-from ellipgrasp.grasp_io import grasps_from_data
+from ellipgrasp.io import grasps_from_data
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "grasps.json"
 
@@ -85,7 +85,7 @@ def test_module_entry_and_demo_run():
 
 def test_evaluate_refine_flag_gives_the_refined_quality(capsys):
     from ellipgrasp import evaluate
-    from ellipgrasp.grasp_io import read_grasps
+    from ellipgrasp.io import read_grasps
 
     assert main(["evaluate", str(EXAMPLE), "--refine", "--format", "json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -244,14 +244,14 @@ def test_show_output_paths_are_checked_first(tmp_path, capsys, option, path, mes
 
 def test_show_write_failure_names_the_option(tmp_path, capsys, monkeypatch):
     """An OSError while writing the page becomes one line naming --out and the path."""
-    import ellipgrasp.scene
-    import ellipgrasp.view
+    import ellipgrasp.viz.scene
+    import ellipgrasp.viz.page
 
     def refuse(path, scene):
         raise PermissionError(errno.EACCES, "Permission denied", path)
 
-    monkeypatch.setattr(ellipgrasp.scene, "grasp_scene", lambda *args: None)
-    monkeypatch.setattr(ellipgrasp.view, "write_scene_page", refuse)
+    monkeypatch.setattr(ellipgrasp.viz.scene, "grasp_scene", lambda *args: None)
+    monkeypatch.setattr(ellipgrasp.viz.page, "write_scene_page", refuse)
     grasp = tmp_path / "one.json"
     grasp.write_text('{"points": [[0, 0, 0.05], [0, 0, -0.05], [0.05, 0, 0]], "normals": [[0, 0, -1], [0, 0, 1], '
                      '[-1, 0, 0]], "friction": 0.5}')

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize
 
-from conftest import random_grasps, random_rotation
+from ellipgrasp.testing import TETRAHEDRON, antipodal_grasp, random_grasps, random_rotation, tetrahedral_grasp
 from ellipgrasp import Grasp, ellipsoid_force_closure, evaluate, gws_ellipsoids
 from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
-from ellipgrasp.methods.ellipsoid import contact_terms
-from ellipgrasp.paper import planar_study_grasp, switching_angle
+from ellipgrasp.methods.gws import contact_terms
+from ellipgrasp.studies.paper import planar_study_grasp, switching_angle
 
 MU, F = 0.5, 5.0
 
@@ -17,7 +17,7 @@ MU, F = 0.5, 5.0
 # ---------------------------------------------------------------- closed forms
 def test_antipodal_pair_force_space_single_cone():
     """Two opposed contacts, force space, one ellipsoid: centre at 0, distance 2 min(a, c)."""
-    g = Grasp([[0.0, 0, 1.0], [0.0, 0, -1.0]], [[0.0, 0, -1.0], [0.0, 0, 1.0]], MU, F)
+    g = antipodal_grasp(1.0, MU, F)
     ev = evaluate(g, cone="single", space="force")
     _, a, c = inscribed_ellipsoid(np.array(MU), np.array(F), np.array(0.0))
     expected = 2 * min(a, c)
@@ -40,8 +40,7 @@ def test_symmetric_three_fingers_force_space():
 
 def test_tetrahedral_four_fingers_force_space_is_a_ball():
     """Four tetrahedral normals: sum n n^T = 4/3 I, so the GWS is a ball of radius^2 16 (2a^2 + c^2) / 3."""
-    n = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3)
-    g = Grasp(-n, n, MU, F)
+    g = tetrahedral_grasp(1.0, MU, F)
     _, a, c = inscribed_ellipsoid(np.array(MU), np.array(F), np.array(0.0))
     ev = evaluate(g, cone="single", space="force")
     assert ev.distance == pytest.approx(np.sqrt(16 * (2 * a * a + c * c) / 3), rel=1e-12)
@@ -272,7 +271,7 @@ def test_planar_wrench_space_runs_and_is_rotation_invariant():
 def test_optimal_weights_decide_the_minkowski_sum_exactly():
     # one ellipsoid per contact, so one combination; the sum of the contacts' wrench ellipsoids has
     # support h(u) = u.c + sum_i |M_i^(1/2) u|, and the origin lies outside it iff some h(u) < 0
-    from ellipgrasp.methods.ellipsoid import optimal_weights
+    from ellipgrasp.methods._weights import optimal_weights
 
     g = random_grasps(120, 4, seed=41, friction=0.7)
     uniform = evaluate(g, cone="single", kernel="numpy")
@@ -319,7 +318,7 @@ def test_exact_distance_of_a_symmetric_grasp_is_rotation_invariant_and_matches_b
     """Regular-tetrahedron grasp on a sphere: the GWS centres sit at the origin up to rounding and
     A^-1 has triple eigenvalues; rotating the grasp must not change the distance (it did, from 5.32
     down to 1.14, when rounding in the repeated largest eigenvalues swamped the tiny root)."""
-    t = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3.0)
+    t = TETRAHEDRON
     rng = np.random.default_rng(1)
     values = []
     for k in range(4):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import random_grasps
+from ellipgrasp.testing import random_grasps, tetrahedral_grasp
 from ellipgrasp import Grasp, evaluate, method_options
 
 
@@ -71,8 +71,7 @@ def test_custom_cone_list_through_evaluate():
 
 def test_methods_agree_on_clear_cases():
     """A tetrahedral grasp closes by both methods; fingers on one side close by neither."""
-    n = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3)
-    good = Grasp(-n, n, 0.5, 5.0)
+    good = tetrahedral_grasp()
     side = Grasp([[1.0, 0, 0], [0, 1.0, 0], [0.7, 0.7, 0.1]], [[-1.0, 0, 0], [0, -1.0, 0], [-0.7, -0.7, -0.1] / np.linalg.norm([0.7, 0.7, 0.1])], 0.3, 5.0)
     for method in ("ellipsoid", "polyhedral"):
         assert evaluate(good, method).force_closure

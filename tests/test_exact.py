@@ -6,7 +6,7 @@ import pytest
 from ellipgrasp import Grasp, evaluate, polyhedral_force_closure
 from ellipgrasp.methods.exact import search_directions, support_function
 
-from conftest import random_grasps
+from ellipgrasp.testing import random_grasps
 
 
 def test_support_function_closed_form():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import random_grasps
+from ellipgrasp.testing import random_grasps
 from ellipgrasp import Grasp, ellipsoid_force_closure, evaluate
 from ellipgrasp.mesh import demo_object, facet_grasps
 
@@ -94,7 +94,7 @@ def test_screening_scores_are_exact_above_the_floor_and_bounds_below():
     """The planner's scores: without a floor, evaluate(early_rejection=True)'s; with one, the same
     verdicts, the exact d_min at or above it, and below it a value in [d_min, floor); a degenerate
     grasp (three coincident contacts) is NaN, not left to the slow reference."""
-    from ellipgrasp.methods.ellipsoid import screening_scores
+    from ellipgrasp.methods.compiled import screening_scores
 
     obj = demo_object()
     g = facet_grasps(obj, 4, 4000, 0.5, 5.0, seed=3)

@@ -186,7 +186,7 @@ def test_every_format_roundtrips(tmp_path, file_type):
 
 def test_size_and_face_limits_are_checked(tmp_path, monkeypatch):
     """Files over MAX_MESH_BYTES and meshes over MAX_MESH_FACES faces are refused with the limit."""
-    import ellipgrasp.mesh as mesh_module
+    import ellipgrasp.mesh.loading as mesh_module
 
     box = trimesh.creation.box()
     (tmp_path / "box.stl").write_bytes(box.export(file_type="stl"))

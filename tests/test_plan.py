@@ -9,7 +9,7 @@ import pytest
 from ellipgrasp import Grasp, evaluate
 from ellipgrasp.cli import main
 from ellipgrasp.mesh import resolve_object
-from ellipgrasp.plan import antipodal_partners, hull_depth, plan_grasps, SurfaceCloud
+from ellipgrasp.mesh.planning import antipodal_partners, hull_depth, plan_grasps, SurfaceCloud
 
 
 def test_planned_grasps_are_on_the_sphere_distinct_and_scored_like_evaluate():

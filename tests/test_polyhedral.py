@@ -3,17 +3,12 @@
 import numpy as np
 import pytest
 
-from conftest import random_grasps, random_rotation
+from ellipgrasp.testing import planar_pair, random_grasps, random_rotation
 from ellipgrasp import Grasp, evaluate, polyhedral_epsilon, polyhedral_force_closure
 from ellipgrasp.methods.polyhedral import hull_epsilon, lp_force_closure
-from ellipgrasp.paper import planar_study_grasp, switching_angle
+from ellipgrasp.studies.paper import planar_study_grasp, switching_angle
 
 MU, F = 0.5, 5.0
-
-
-def planar_pair():
-    """Two opposed planar contacts on the y axis."""
-    return Grasp([[0.0, 1.0], [0.0, -1.0]], [[0.0, -1.0], [0.0, 1.0]], MU, F)
 
 
 def test_planar_pair_linf_epsilon_closed_form():

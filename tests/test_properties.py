@@ -320,7 +320,7 @@ BAD_OPTIONS = [
     ("polyhedral", "sides", True), ("polyhedral", "norm", "l2"), ("polyhedral", "test", "qp"),
     ("polyhedral", "circumscribed", "no"), ("exact", "samples", 10**8), ("exact", "samples", 0),
     ("exact", "starts", -1), ("exact", "rounds", -1), ("exact", "seed", "x"), ("exact", "seed", -3),
-    ("exact", "seed", 1.5), ("exact", "refine", "no"), ("exact", "sides", 8), ("exact", "bound", "box"),
+    ("exact", "seed", 1.5), ("exact", "polish", "no"), ("exact", "sides", 8), ("exact", "bound", "box"),
     ("sound", "inner", "outer"), ("sound", "scaling_rounds", -1), ("sound", "scaling_rounds", 2.5),
     ("sound", "space", None),
 ]
@@ -365,7 +365,7 @@ OPTION_VALUES = {
                    "test": ["hull", "lp", "qp"], "circumscribed": [True, False, "no"]},
     "exact": {"norm": ["linf", "l1", "l3"], "space": ["wrench", "force"], "samples": [50, 0, 10**8],
               "starts": [2, -1], "rounds": [5, -1], "polish": [0, 1, -2], "bound": ["axes", "pyramid", "box"],
-              "sides": [3, 4, 2], "seed": [0, 7, "x", -1], "refine": [True, False, "no"]},
+              "sides": [3, 4, 2], "seed": [0, 7, "x", -1]},
     "sound": {"space": ["wrench", "force", "both"], "inner": ["all", "threshold", "sqrt", "certificate", "outer"],
               "scaling_rounds": [0, 2, -1, 2.5]},
 }

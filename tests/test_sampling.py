@@ -6,7 +6,7 @@ import trimesh
 
 from ellipgrasp import evaluate
 from ellipgrasp.mesh import demo_object, facet_grasps, mesh_object
-from ellipgrasp.sampling import antipodal_grasps, surface_contacts, surface_grasps
+from ellipgrasp.mesh.sampling import antipodal_grasps, surface_contacts, surface_grasps
 
 
 def sphere():

@@ -6,10 +6,10 @@ import pytest
 from ellipgrasp import evaluate
 from ellipgrasp.methods.exact import support_function
 from ellipgrasp.methods.sound import _psd_sqrt
-from ellipgrasp.methods.ellipsoid import contact_terms
+from ellipgrasp.methods.gws import contact_terms
 from ellipgrasp.cones import resolve_cone
 
-from conftest import random_grasps
+from ellipgrasp.testing import random_grasps
 
 
 @pytest.mark.parametrize("contacts", [3, 4, 5])

@@ -7,7 +7,7 @@ from ellipgrasp import evaluate
 from ellipgrasp.methods.exact import support_function
 from ellipgrasp.methods.support_refine import weakest_directions
 
-from conftest import random_grasps
+from ellipgrasp.testing import random_grasps
 
 
 def _ellipsoid_support(A_inv, c, level, U):

@@ -13,7 +13,7 @@ import pytest
 from ellipgrasp import Grasp
 from ellipgrasp.cli import main
 from ellipgrasp.mesh import resolve_object
-from ellipgrasp.scene import cone_surface, ellipsoid_surface, grasp_scene
+from ellipgrasp.viz.scene import cone_surface, ellipsoid_surface, grasp_scene
 
 
 def test_cone_surface_has_the_friction_angle_and_length():

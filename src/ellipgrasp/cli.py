@@ -21,10 +21,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .cones import CONE_NAMES
-from .evaluate import evaluate
-from .grasp_io import read_grasps
-from .tables import text_table
+from ellipgrasp.cones import CONE_NAMES
+from ellipgrasp.evaluation import evaluate
+from ellipgrasp.io import read_grasps
+from ellipgrasp.studies.tables import text_table
 
 
 def _evaluate_command(args: argparse.Namespace) -> int:
@@ -70,14 +70,14 @@ def _evaluate_command(args: argparse.Namespace) -> int:
 
 
 def _demo_command(args: argparse.Namespace) -> int:
-    from .demo import demo_report
+    from ellipgrasp.studies.demo import demo_report
 
     print(demo_report(seed=args.seed))
     return 0
 
 
 def _reproduce_command(args: argparse.Namespace) -> int:
-    from .reproduce import run_reproduction
+    from ellipgrasp.studies.reproduce import run_reproduction
 
     results = run_reproduction(args.out, quick=args.quick, seed=args.seed, show=not args.no_progress)
     sw = results["switching_angle_deg"]
@@ -95,7 +95,7 @@ def _reproduce_command(args: argparse.Namespace) -> int:
 
 
 def _accuracy_command(args: argparse.Namespace) -> int:
-    from .accuracy import run_accuracy
+    from ellipgrasp.studies.accuracy import run_accuracy
 
     results = run_accuracy(args.out, quick=args.quick, seed=args.seed, show=not args.no_progress)
     print(f"report: {args.out}/report.md ({results['elapsed_s']:.0f} s)")
@@ -108,8 +108,8 @@ def _accuracy_command(args: argparse.Namespace) -> int:
 
 
 def _plan_command(args: argparse.Namespace) -> int:
-    from .mesh import resolve_object
-    from .plan import plan_grasps
+    from ellipgrasp.mesh import resolve_object
+    from ellipgrasp.mesh.planning import plan_grasps
 
     obj = resolve_object(args.mesh)
     result = plan_grasps(obj, fingers=args.fingers, top=args.top, time_budget=args.time_budget, friction=args.friction,
@@ -161,8 +161,8 @@ def _write_output(option: str, path: str, write: Callable[[], object]) -> None:
 
 
 def _show_command(args: argparse.Namespace) -> int:
-    from .mesh import resolve_object
-    from .scene import grasp_scene
+    from ellipgrasp.mesh import resolve_object
+    from ellipgrasp.viz.scene import grasp_scene
 
     if args.out is None and args.png is None:
         raise ValueError("out: give --out PAGE.html, --png PICTURE.png or both.")
@@ -182,12 +182,12 @@ def _show_command(args: argparse.Namespace) -> int:
                          f"and {grasp.dim}-D contacts.")
     scene = grasp_scene(obj, grasp, args.cone, args.sides)
     if args.out is not None:
-        from .view import write_scene_page
+        from ellipgrasp.viz.page import write_scene_page
 
         _write_output("--out", args.out, lambda: write_scene_page(args.out, scene))
         print(f"wrote {args.out} (interactive page of {name})")
     if args.png is not None:
-        from .plot import grasp_figure
+        from ellipgrasp.viz.figures import grasp_figure
 
         _write_output("--png", args.png, lambda: grasp_figure(scene).savefig(args.png, dpi=110))
         print(f"wrote {args.png} (picture of {name})")
@@ -195,7 +195,7 @@ def _show_command(args: argparse.Namespace) -> int:
 
 
 def _bench_command(args: argparse.Namespace) -> int:
-    from .bench import bench_json, format_bench, run_bench
+    from ellipgrasp.studies.bench import bench_json, format_bench, run_bench
 
     results = run_bench(quick=args.quick, seed=args.seed, show=not args.json)
     print(bench_json(results) if args.json else format_bench(results))

@@ -15,8 +15,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._validate import as_float_array
-from .grasp import Grasp
+from ellipgrasp._validate import as_float_array
+from ellipgrasp.grasp import Grasp
 
 #: Most ellipsoids a custom cone model may list (each multiplies the k^m combinations).
 MAX_CUSTOM_ELLIPSOIDS = 16

@@ -1,64 +1,91 @@
-"""The result bundle every method returns."""
+"""One entry point for every way of judging a grasp: :func:`evaluate`, the method registry and streams.
+
+The result record, :class:`Evaluation`, is defined in :mod:`ellipgrasp.result` (below the methods,
+which return it) and re-exported here.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Mapping
+import functools
+import inspect
+from typing import Any, Callable, Iterable, Iterator
 
-import numpy as np
+from ellipgrasp.result import Evaluation
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
+from ellipgrasp.methods.exact import evaluate_exact
+from ellipgrasp.methods.polyhedral import evaluate_polyhedral
+from ellipgrasp.methods.sound import evaluate_sound
+
+__all__ = ["METHODS", "Evaluation", "evaluate", "evaluate_stream", "method_options"]
+
+#: Method name -> function(grasp, **options) -> Evaluation.
+METHODS: dict[str, Callable[..., Evaluation]] = {
+    "ellipsoid": evaluate_ellipsoid,
+    "polyhedral": evaluate_polyhedral,
+    "exact": evaluate_exact,
+    "sound": evaluate_sound,
+}
 
 
-@dataclass(frozen=True)
-class Evaluation:
-    """Verdict and quality of a batch of grasps by one method.
+def method_options(method: str) -> dict[str, Any]:
+    """The options a method takes, with their defaults."""
+    if method not in METHODS:
+        listed = " | ".join(repr(name) for name in METHODS)
+        raise ValueError(f"method must be one of {listed}; got {method!r}.")
+    return dict(_signature_defaults(method))
 
-    Attributes
+
+@functools.lru_cache(maxsize=None)
+def _signature_defaults(method: str) -> tuple[tuple[str, Any], ...]:
+    parameters = list(inspect.signature(METHODS[method]).parameters.values())[1:]
+    return tuple((p.name, p.default) for p in parameters)
+
+
+@functools.lru_cache(maxsize=None)
+def _option_names(method: str) -> frozenset[str]:
+    return frozenset(name for name, _ in _signature_defaults(method))
+
+
+def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluation:
+    """Judge grasps: force closure and quality by the chosen method.
+
+    Parameters
     ----------
-    force_closure : (...) bool array
-        Whether the origin lies in the interior of the method's grasp wrench space.
-    quality : (...) float array
-        Signed distance from the origin to the boundary (higher is better, <= 0 when not force
-        closure): d_min (Eq. 32) for the ellipsoid method, the Ferrari-Canny epsilon for the
-        polyhedral one. Wrench units (force units, the torque rows scaled by torque_scale).
-    method : str
-        The method's name.
-    options : mapping
-        The options the method ran with (defaults filled in).
-    extras : mapping of str to arrays
-        The method's further values; also readable as attributes (``evaluation.d1``).
+    grasp : Grasp
+        One grasp or a batch (leading dimensions).
+    method : ``"ellipsoid"`` (the paper's method, default), ``"polyhedral"`` (qhull baseline),
+        ``"exact"`` (true circular cones: SOCP verdict, support-function epsilon with a certified
+        lower bound) or ``"sound"`` (inner ellipsoids: never optimistic against ``"exact"``).
+    **options
+        The method's options. ``"ellipsoid"``: ``cone="paper" | "single" | [(offset, tangential,
+        normal), ...]``, ``space="wrench" | "force"``, ``confocal="exact" | "paper"``.
+        ``"polyhedral"``: ``sides=6``, ``norm="linf" | "l1"``, ``space``, ``test="hull" | "lp"``,
+        ``circumscribed=False``.
+
+    Returns
+    -------
+    Evaluation with ``force_closure`` (bool, batch shape), ``quality`` (float, batch shape; d_min
+    or epsilon) and the method's extras.
     """
+    if method not in METHODS:
+        method_options(method)  # raises the message naming the methods
+    if options:
+        allowed = _option_names(method)
+        unknown = sorted(set(options) - allowed)
+        if unknown:
+            listed = ", ".join(name for name, _ in _signature_defaults(method))
+            raise ValueError(f"option {unknown[0]!r} is not an option of method {method!r}; expected one of: {listed}.")
+    if not isinstance(grasp, Grasp):
+        raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
+    return METHODS[method](grasp, **options)
 
-    force_closure: np.ndarray
-    quality: np.ndarray
-    method: str
-    options: Mapping[str, Any] = field(default_factory=dict)
-    extras: Mapping[str, Any] = field(default_factory=dict)
 
-    def __getattr__(self, name: str) -> Any:
-        if name != "extras" and name in self.__dict__.get("extras", {}):
-            return self.__dict__["extras"][name]
-        raise AttributeError(f"{type(self).__name__} has no attribute or extra {name!r}.")
+def evaluate_stream(grasps: Iterable[Grasp], method: str = "ellipsoid", **options: Any) -> Iterator[Evaluation]:
+    """Evaluate an iterable of grasp batches one at a time (for data sets larger than memory).
 
-    def __getitem__(self, index: Any) -> "Evaluation":
-        """Index the batch dimensions of every batch-shaped value."""
-        batch = self.force_closure.shape
-        if not batch:
-            raise IndexError("a single grasp's evaluation has no batch dimension to index.")
-        extras = {
-            key: (value[index] if isinstance(value, np.ndarray) and value.shape[: len(batch)] == batch else value)
-            for key, value in self.extras.items()
-        }
-        return Evaluation(self.force_closure[index], self.quality[index], self.method, self.options, extras)
-
-    def summary(self) -> dict[str, Any]:
-        """Plain-Python view of the batch-shaped values (for JSON)."""
-        batch = self.force_closure.shape
-        out: dict[str, Any] = {
-            "method": self.method,
-            "force_closure": self.force_closure.tolist(),
-            "quality": self.quality.tolist(),
-        }
-        for key, value in self.extras.items():
-            if isinstance(value, np.ndarray) and value.shape == batch:
-                out[key] = value.tolist()
-        return out
+    Each item of ``grasps`` is a Grasp (a chunk of the data set); one Evaluation is yielded per
+    chunk, so memory holds one chunk and its results at a time.
+    """
+    for chunk in grasps:
+        yield evaluate(chunk, method, **options)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_float_array, broadcast_or_raise, require_finite
+from ellipgrasp._validate import as_float_array, broadcast_or_raise, require_finite
 
 #: Normals whose length differs from 1 by more than this are rejected rather than renormalised.
 NORMAL_LENGTH_TOLERANCE = 1e-6

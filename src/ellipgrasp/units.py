@@ -21,8 +21,8 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from .evaluation import Evaluation
-from .grasp import Grasp
+from ellipgrasp.result import Evaluation
+from ellipgrasp.grasp import Grasp
 
 #: Smallest and largest force magnitudes accepted (force units).
 FORCE_RANGE = (1e-300, 1e300)

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import require_choice
-from .grasp import Grasp
+from ellipgrasp._validate import require_choice
+from ellipgrasp.grasp import Grasp
 
 SPACES = ("wrench", "force")
 

@@ -22,12 +22,12 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
-from .._validate import require_bool, require_choice, require_int
-from ..cones import pyramid_vertices
-from ..evaluation import Evaluation
-from ..grasp import Grasp
-from ..units import unit_free
-from ..wrench import grasp_maps
+from ellipgrasp._validate import require_bool, require_choice, require_int
+from ellipgrasp.cones import pyramid_vertices
+from ellipgrasp.result import Evaluation
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.units import unit_free
+from ellipgrasp.wrench import grasp_maps
 
 NORMS = ("linf", "l1")
 TESTS = ("hull", "lp")
@@ -140,7 +140,7 @@ def polytope_distance(groups: list[np.ndarray]) -> float | None:
     """
     from scipy import sparse
 
-    from ._conic import clarabel_solve
+    from ellipgrasp.methods._conic import clarabel_solve
 
     import clarabel
 

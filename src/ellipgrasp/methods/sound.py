@@ -54,14 +54,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import require_choice, require_int
-from ..cones import inscribed_ellipsoid, resolve_cone
-from ..evaluation import Evaluation
-from ..grasp import Grasp
-from ..units import unit_free
-from ..wrench import grasp_maps, min_force_wrench, rank_deficient
-from ._scaling import search_scalings
-from .ellipsoid import contact_terms, optimal_weights, signed_distance, solve_symmetric
+from ellipgrasp._validate import require_choice, require_int
+from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
+from ellipgrasp.result import Evaluation
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.units import unit_free
+from ellipgrasp.wrench import grasp_maps, min_force_wrench, rank_deficient
+from ellipgrasp.methods._scaling import search_scalings
+from ellipgrasp.methods._measures import signed_distance
+from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
+from ellipgrasp.methods.gws import contact_terms
 
 INNER = ("all", "threshold", "sqrt", "certificate")
 #: The sound verdict's margin per contact, relative to R_W (module docstring, step 4).

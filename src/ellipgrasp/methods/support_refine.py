@@ -16,10 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..grasp import Grasp
-from .exact import FC_TOLERANCE, _contact_data, _sample_directions, _support, _support_data, local_search
-from ._roots import nearest_point
-from .ellipsoid import _eigen_terms
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.methods._support import FC_TOLERANCE, contact_data, local_search, sample_directions, support, support_data
+from ellipgrasp.methods._measures import eigen_terms, nearest_point
 
 #: Defaults of the local search (measured on bunny grasps, see ``evaluate_ellipsoid(refine=True)``).
 STARTS = 4
@@ -49,7 +48,7 @@ def weakest_directions(A_inv: np.ndarray, c: np.ndarray, level: float) -> np.nda
     -------
     (..., D) float, unit vectors.
     """
-    mu, lam, g, flat, _, V = _eigen_terms(A_inv, c)
+    mu, lam, g, flat, _, V = eigen_terms(A_inv, c)
     inside = np.sum(lam * g * g, axis=-1) < level
     p = nearest_point(np.where(mu[..., -1:] > 0.0, lam, 1.0), g, level)
     p = np.where(inside[..., None], p, -p)
@@ -81,11 +80,11 @@ def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: str = "wrench",
     force_closure_possible : (B,) bool, False where ``value <= 1e-6 x max force`` (the true GWS
         then lies in a half-space through the origin, up to the exact method's tolerance).
     """
-    args = _support_data(_contact_data(grasp, space))
+    args = support_data(contact_data(grasp, space))
     if samples:
-        fixed = _sample_directions(int(samples), directions.shape[-1], seed)
+        fixed = sample_directions(int(samples), directions.shape[-1], seed)
         directions = np.concatenate([directions, np.broadcast_to(fixed, directions.shape[:1] + fixed.shape)], axis=1)
-    h = _support(*args, directions, "linf")  # (B, J)
+    h = support(*args, directions, "linf")  # (B, J)
     K = min(int(starts), h.shape[1])
     pick = np.argsort(h, axis=1, kind="stable")[:, :K]
     u = np.take_along_axis(directions, pick[..., None], axis=1)

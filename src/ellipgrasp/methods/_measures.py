@@ -1,8 +1,10 @@
-"""Vectorised safeguarded Newton iteration for monotone scalar equations, and the two secular
-equations of the ellipsoid method (the confocal root of d2 and the exact distance).
+"""The numpy reference measures of one GWS ellipsoid ``{(w - c)^T A (w - c) <= level}``, from the
+eigen-decomposition of A^-1: the force-closure value e, d1 (homothetic), d2 (confocal), the exact signed
+distance and the rejection margin; and the two secular equations behind them (the confocal root of d2
+and the exact distance), solved by a vectorised safeguarded Newton iteration.
 
-All functions work on the last axis of their arrays (the D eigen-coordinates) and broadcast over
-the leading ones.
+All functions work on the last axis of their arrays (the D eigen-coordinates) and broadcast over the
+leading ones. The formulas: docs/method.md. This module imports no other ellipgrasp module.
 """
 
 from __future__ import annotations
@@ -164,3 +166,106 @@ def nearest_point(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
     extra = np.sqrt(np.maximum(m - rest, 0.0) / lam_max[..., 0])
     degenerate_top = top & degenerate[..., None]
     return np.where(degenerate_top, np.where(first_top, extra[..., None], 0.0), point)
+
+
+#: A combination whose smallest eigenvalue of A^-1 is below this share of the largest is flat.
+FLAT_TOLERANCE = 1e-10
+
+
+def eigen_terms(A_inv: np.ndarray, c: np.ndarray):
+    """Eigen-decomposition of A^-1 and the quantities every measure needs.
+
+    Returns mu (ascending eigenvalues of A^-1), lam (eigenvalues of A; 0 on a flat combination's
+    null directions), g (= V^T c), flat (bool), g_null2 (squared off-range part of c), V (the
+    eigenvectors, columns).
+    """
+    mu, V = np.linalg.eigh(A_inv)
+    g = np.einsum("...ki,...k->...i", V, c)
+    mu_max = mu[..., -1:]
+    in_range = mu > FLAT_TOLERANCE * mu_max
+    flat = ~np.all(in_range, axis=-1) | (mu_max[..., 0] <= 0.0)
+    with np.errstate(divide="ignore"):
+        lam = np.where(in_range, 1.0 / np.where(in_range, mu, 1.0), 0.0)
+    g_null2 = np.sum(np.where(in_range, 0.0, g * g), axis=-1)
+    return mu, lam, g, flat, g_null2, V
+
+
+def signed_from_terms(lam, g, flat, g_null2, e_range, level):
+    """Signed exact distance (positive inside) from the eigen terms; a flat ellipsoid gets minus the
+    distance to the flat solid ellipsoid (0 when the origin is in it)."""
+    distance = ellipsoid_distance(lam, g, level)
+    signed = np.where(e_range < level, distance, -distance)
+    off = np.sqrt(g_null2 + np.where(e_range > level, distance, 0.0) ** 2)
+    return np.where(flat, -off, signed) + 0.0  # + 0.0 turns -0.0 into 0.0
+
+
+def signed_distance(A_inv: np.ndarray, c: np.ndarray, level: float = 1.0) -> np.ndarray:
+    """Signed distance from the origin to the boundary of {(w - c)^T A (w - c) <= level}, (...) float."""
+    _, lam, g, flat, g_null2, _ = eigen_terms(A_inv, c)
+    return signed_from_terms(lam, g, flat, g_null2, np.sum(lam * g * g, axis=-1), level)
+
+
+def line_distance(lam, g, h, e, m, fallback):
+    """Signed distance from the origin to the boundary along direction h (eigenbasis).
+
+    The line ``w = d h`` meets ``(w - c)^T A (w - c) = m`` where
+    ``(h^T A h) d^2 - 2 (c^T A h) d + (e - m) = 0`` (Eq. 27); the nearer root's distance is
+    ``(sqrt(b^2 + a (m - e)) - b) / a``, positive inside. Where the line misses, ``-fallback``.
+    """
+    h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+    a = np.sum(lam * h * h, axis=-1)
+    b = np.sum(lam * g * h, axis=-1)
+    disc = b * b + a * (m - e)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d = (np.sqrt(np.maximum(disc, 0.0)) - b) / a
+    return np.where(disc >= 0.0, d, -fallback)
+
+
+def measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):
+    """e, d1, d2 and the signed exact distance of each GWS ellipsoid; arrays (..., J)."""
+    mu, lam, g, flat, g_null2, _ = eigen_terms(A_inv, c)
+    D = mu.shape[-1]
+    e_range = np.sum(lam * g * g, axis=-1)
+    e = np.where(flat & (g_null2 > 0.0), np.inf, e_range)
+
+    signed = signed_from_terms(lam, g, flat, g_null2, e_range, m)
+
+    # Direction of the homothetic ellipsoid's normal at the origin, A c (Eq. 25).
+    h1 = lam * g
+    zero_g = np.all(h1 == 0.0, axis=-1)
+    shortest = np.zeros_like(g)
+    np.put_along_axis(shortest, np.argmax(lam, axis=-1)[..., None], 1.0, axis=-1)
+    h1 = np.where(zero_g[..., None], shortest, h1)
+    safe_e = e_range
+    d1 = line_distance(lam, g, h1, safe_e, m, np.abs(signed))
+
+    # Confocal ellipsoid through the origin (Eqs. 28-31): A2 = V diag(1 / (mu - s)) V^T. Its normal
+    # at the origin, A2 c, is computed as x A2 c with x = min(mu) - s, which stays finite when the
+    # root sits next to min(mu).
+    safe_mu = np.where(flat[..., None], 1.0, mu)
+    gap = safe_mu - safe_mu[..., :1]
+    x = confocal_gap(safe_mu, g, np.full(e.shape, float(m)))[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h2 = np.where(g != 0.0, g * x / (gap + x), 0.0)
+        if confocal == "paper" and D > 3:
+            keep = m - np.sum((g * g / safe_mu)[..., 3:], axis=-1)
+            use3 = keep > 0.0  # Eq. 31 has no root on the valid branch otherwise: keep the exact one
+            x3 = confocal_gap(safe_mu[..., :3], g[..., :3], np.where(use3, keep, 1.0))[..., None]
+            h3 = np.concatenate([g[..., :3] * x3 / (gap[..., :3] + x3), g[..., 3:] * x3 / safe_mu[..., 3:]], axis=-1)
+            h3 = np.where(g != 0.0, h3, 0.0)
+            x = np.where(use3[..., None], x3, x)
+            h2 = np.where(use3[..., None], h3, h2)
+    # No root on the branch (x = 0: c has no component along the shortest axis and the sum stays
+    # below m): the shortest axis, the limit of A2 c's direction as that component goes to 0 (the root
+    # then tends to the pole and A2 c to the pole's eigenvector), so d2 is continuous there and a
+    # rounding-level component of c gives the same d2 as an exactly zero one.
+    h2 = np.where(x == 0.0, shortest, h2)
+    h2 = np.where((zero_g | np.all(h2 == 0.0, axis=-1))[..., None], shortest, h2)
+    d2 = line_distance(lam, g, h2, safe_e, m, np.abs(signed))
+
+    d1 = np.where(flat, signed, d1)
+    d2 = np.where(flat, signed, d2)
+    # rejection margin -(e - m) / (2 |A c|): an upper bound of -distance where the origin is outside
+    with np.errstate(divide="ignore", invalid="ignore"):
+        margin = np.where(flat, d1, -(e_range - m) / (2.0 * np.linalg.norm(lam * g, axis=-1)))
+    return e, d1, d2, signed, flat, margin

@@ -1,5 +1,5 @@
 """Reproduce the paper's section IV: ``ellipgrasp reproduce --out DIR``."""
 
-from .report import run_reproduction
+from ellipgrasp.studies.reproduce.report import run_reproduction
 
 __all__ = ["run_reproduction"]

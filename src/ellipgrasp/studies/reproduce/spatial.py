@@ -12,14 +12,14 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from scipy.stats import pearsonr, spearmanr
 
-from ..evaluate import evaluate
-from ..grasp import Grasp
-from ..mesh import MeshObject, facet_grasps
-from ..methods.ellipsoid import ellipsoid_force_closure
-from ..methods.polyhedral import gws_points, hull_epsilon, lp_force_closure, wrench_vertices
-from ..paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
-from ..progress import Progress
-from ..timing import median_seconds
+from ellipgrasp.evaluation import evaluate
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.mesh import MeshObject, facet_grasps
+from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
+from ellipgrasp.methods.polyhedral import gws_points, hull_epsilon, lp_force_closure, wrench_vertices
+from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
+from ellipgrasp.studies.progress import Progress
+from ellipgrasp.studies.timing import median_seconds
 
 #: The paper's Table I and section IV-B figures.
 PAPER = {

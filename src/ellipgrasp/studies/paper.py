@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .evaluate import evaluate
-from .grasp import Grasp
+from ellipgrasp.evaluation import evaluate
+from ellipgrasp.grasp import Grasp
 
 #: 2-D study (Figs. 7-8): friction, maximum normal force (N), the polyhedral method's minimum.
 PLANAR_FRICTION = 1.0 / np.sqrt(3.0)

@@ -1,7 +1,6 @@
-"""Contact sampling on meshes: area-weighted surface points and antipodal-style candidates.
+"""Contact sampling on meshes: facet centroids, area-weighted surface points, antipodal candidates.
 
-Facet-centroid grasps (the paper's) are :func:`ellipgrasp.mesh.facet_grasps`. Here:
-
+- :func:`facet_grasps`: contacts at distinct face centroids with inward face normals (the paper's);
 - :func:`surface_contacts` / :func:`surface_grasps`: points uniform over the surface area, normals
   interpolated from the vertex normals (barycentric weights; a corner across a sharp edge, over 30
   deg, keeps the face's normal), flipped inward;
@@ -17,9 +16,57 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ._validate import MAX_SAMPLED_GRASPS, require_positive_float, require_positive_int, require_seed
-from .grasp import Grasp
-from .mesh import MeshObject
+from ellipgrasp._validate import MAX_SAMPLED_GRASPS, require_positive_float, require_positive_int, require_seed
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.mesh.objects import MeshObject
+
+
+
+def distinct_choices(rng: np.random.Generator, population: int, size: int, count: int) -> np.ndarray:
+    """(count, size) int array, each row ``size`` distinct draws from range(population).
+
+    Rows with a repeat are drawn again (few when size is much smaller than population), so memory
+    stays O(count x size).
+    """
+    if 2 * size > population:  # dense: a permutation per row
+        return np.argsort(rng.random((count, population)), axis=1)[:, :size]
+    chosen = rng.integers(0, population, size=(count, size))
+    while True:
+        ordered = np.sort(chosen, axis=1)
+        repeat = np.flatnonzero(np.any(ordered[:, 1:] == ordered[:, :-1], axis=1))
+        if repeat.size == 0:
+            return chosen
+        chosen[repeat] = rng.integers(0, population, size=(repeat.size, size))
+
+
+def facet_grasps(
+    obj: MeshObject,
+    fingers: int,
+    count: int,
+    friction: float = 0.5,
+    max_force: float = 1.0,
+    min_force: float = 0.0,
+    seed: int | None = 0,
+) -> Grasp:
+    """Random grasps at facet centroids, as in the paper's 3-D study.
+
+    Each grasp picks ``fingers`` distinct faces uniformly; the contact is the face centroid and the
+    normal the inward face normal.
+
+    Returns
+    -------
+    Grasp with batch shape (count,), ``center`` and ``torque_scale`` from ``obj``.
+    """
+    fingers = require_positive_int(fingers, "fingers")
+    count = require_positive_int(count, "count", maximum=MAX_SAMPLED_GRASPS)
+    faces = len(obj.mesh.faces)
+    if fingers > faces:
+        raise ValueError(f"fingers must be at most the number of faces ({faces}); got {fingers}.")
+    rng = np.random.default_rng(require_seed(seed, allow_none=True))
+    chosen = distinct_choices(rng, faces, fingers, count)
+    points = obj.mesh.triangles_center[chosen]
+    normals = -obj.mesh.face_normals[chosen]
+    return Grasp(points, normals, friction, max_force, min_force, obj.torque_scale, obj.center)
 
 
 def surface_contacts(obj: MeshObject, count: int, rng: np.random.Generator):

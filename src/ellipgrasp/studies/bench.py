@@ -11,14 +11,14 @@ import time
 
 import numpy as np
 
-from .evaluate import evaluate
-from .machine import machine_info
-from .mesh import MeshObject, facet_grasps, mesh_object
-from .methods.ellipsoid import ellipsoid_force_closure
-from .paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
-from .progress import Progress
-from .tables import text_table
-from .timing import format_seconds, median_seconds
+from ellipgrasp.evaluation import evaluate
+from ellipgrasp.studies.machine import machine_info
+from ellipgrasp.mesh import SHAPES, MeshObject, facet_grasps, mesh_object
+from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
+from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
+from ellipgrasp.studies.progress import Progress
+from ellipgrasp.studies.tables import text_table
+from ellipgrasp.studies.timing import format_seconds, median_seconds
 
 #: Grasps per batch and polyhedral subsample per contact count (full and quick runs).
 FULL = {"batch": {3: 1_000_000, 4: 1_000_000, 5: 300_000}, "polyhedral": {3: 20, 4: 5, 5: 1}, "stream": 10_000_000}
@@ -29,13 +29,11 @@ STREAM_CHUNK = 100_000
 def workload_object() -> MeshObject:
     """The bunny when the paper extra is installed, else an icosphere."""
     try:
-        from .mesh import bunny_object
+        from ellipgrasp.mesh import bunny_object
 
         return bunny_object()
     except ValueError:
-        import trimesh
-
-        return mesh_object(trimesh.creation.icosphere(subdivisions=3, radius=0.05), "icosphere r=0.05 (no paper extra)")
+        return mesh_object(SHAPES["icosphere"](), "icosphere r=0.05 (no paper extra)")
 
 
 def _grasps(obj: MeshObject, fingers: int, count: int, seed: int):
@@ -57,7 +55,7 @@ STREAM_CODE = """
 import resource, sys, time
 import numpy as np
 from ellipgrasp import evaluate_stream
-from ellipgrasp.bench import _grasps, workload_object
+from ellipgrasp.studies.bench import _grasps, workload_object
 obj = workload_object()
 total, chunk = {total}, {chunk}
 start = time.perf_counter()

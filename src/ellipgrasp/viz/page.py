@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import os
 
-from .grasp import Grasp
-from .mesh import MeshObject
-from .scene import GraspScene, grasp_scene
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.mesh import MeshObject
+from ellipgrasp.viz.scene import GraspScene, grasp_scene
 
 
 def _plotly():

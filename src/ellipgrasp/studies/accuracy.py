@@ -16,13 +16,12 @@ import sys
 import time
 
 import numpy as np
-import trimesh
 from scipy import stats
 
-from .cones import model_fit
-from .evaluate import evaluate
-from .mesh import MeshObject, bunny_object, facet_grasps, mesh_object
-from .tables import markdown_table
+from ellipgrasp.cones import model_fit
+from ellipgrasp.evaluation import evaluate
+from ellipgrasp.mesh import SHAPES, MeshObject, bunny_object, facet_grasps, mesh_object
+from ellipgrasp.studies.tables import markdown_table
 
 #: name -> (method, options): the fast methods judged against the exact reference.
 MODELS = {
@@ -44,7 +43,7 @@ QUICK = {"grasps": 40, "contacts": (4,), "frictions": (0.5,)}
 
 def study_objects() -> list[MeshObject]:
     """The bunny (when pybullet is installed) and a unit icosphere."""
-    objects = [mesh_object(trimesh.creation.icosphere(subdivisions=3), "sphere")]
+    objects = [mesh_object(SHAPES["icosphere"]().apply_scale(20.0), "sphere")]  # radius 1
     try:
         objects.insert(0, bunny_object())
     except ValueError:
@@ -142,7 +141,7 @@ def targets(rows: list[dict], scatter: dict) -> dict:
 
 
 def _figures(out: str, scatter: dict) -> dict:
-    from .plot import _figure
+    from ellipgrasp.viz.figures import _figure
 
     names = {}
     for index, (name, (q, e, a, b)) in enumerate(scatter.items()):

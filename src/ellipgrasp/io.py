@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .grasp import Grasp
+from ellipgrasp.grasp import Grasp
 
 GRASP_KEYS = ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "tangents")
 #: Result keys that ``ellipgrasp plan --format json`` writes beside a grasp; read and ignored.

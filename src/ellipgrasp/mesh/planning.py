@@ -23,11 +23,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
-from ._validate import require_positive_float, require_positive_int, require_seed
-from .grasp import Grasp
-from .mesh import MeshObject
-from .methods.ellipsoid import evaluate_ellipsoid, screening_scores
-from .sampling import in_both_cones, surface_contacts
+from ellipgrasp._validate import require_positive_float, require_positive_int, require_seed
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.mesh.objects import MeshObject
+from ellipgrasp.methods.compiled import screening_scores
+from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
+from ellipgrasp.mesh.sampling import in_both_cones, surface_contacts
 
 
 @dataclass(frozen=True)
@@ -447,7 +448,7 @@ def plan_grasps(
     epsilons = [None] * len(picked)
     check_start = time.perf_counter()
     if check:
-        from .methods.polyhedral import evaluate_polyhedral
+        from ellipgrasp.methods.polyhedral import evaluate_polyhedral
 
         epsilons = list(np.asarray(evaluate_polyhedral(chosen, sides=sides).quality, dtype=float))
     check_seconds = time.perf_counter() - check_start if check else 0.0

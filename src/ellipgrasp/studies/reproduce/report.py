@@ -10,13 +10,13 @@ from datetime import datetime, timezone
 
 import numpy as np
 
-from ..machine import machine_info
-from ..mesh import bunny_object
-from ..paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES, planar_study_grasp
-from ..tables import markdown_table
-from ..timing import format_seconds
-from .planar import planar_study
-from .spatial import PAPER, agreement_and_correlation, time_table
+from ellipgrasp.studies.machine import machine_info
+from ellipgrasp.mesh import bunny_object
+from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES, planar_study_grasp
+from ellipgrasp.studies.tables import markdown_table
+from ellipgrasp.studies.timing import format_seconds
+from ellipgrasp.studies.reproduce.planar import planar_study
+from ellipgrasp.studies.reproduce.spatial import PAPER, agreement_and_correlation, time_table
 
 FULL = {"table_grasps": 30, "agreement_grasps": 1000, "hull_grasps": None, "zero_checks": 10, "step_deg": 1.0}
 QUICK = {"table_grasps": 4, "agreement_grasps": 150, "hull_grasps": 12, "zero_checks": 3, "step_deg": 5.0}
@@ -28,7 +28,7 @@ def _save(fig, path: str) -> str:
 
 
 def _figures(out: str, planar: dict, spatial: dict, show: bool) -> dict[str, str]:
-    from .. import plot
+    from ellipgrasp.viz import figures as plot
 
     if show:
         print("figures ...", file=sys.stderr)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .evaluate import evaluate
-from .mesh import demo_object, facet_grasps
-from .tables import text_table
-from .timing import format_seconds, median_seconds
+from ellipgrasp.evaluation import evaluate
+from ellipgrasp.mesh import demo_object, facet_grasps
+from ellipgrasp.studies.tables import text_table
+from ellipgrasp.studies.timing import format_seconds, median_seconds
 
 #: The paper's 3-D settings (section IV-B).
 FRICTION = 0.5

@@ -10,10 +10,10 @@ from typing import Sequence
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .ellipsoid_sets import boundary_points, interior_point, ray_exit
-from .grasp import Grasp
-from .methods.ellipsoid import gws_ellipsoids
-from .methods.polyhedral import gws_points, wrench_vertices
+from ellipgrasp.viz.ellipsoid_sets import boundary_points, interior_point, ray_exit
+from ellipgrasp.grasp import Grasp
+from ellipgrasp.methods.ellipsoid import gws_ellipsoids
+from ellipgrasp.methods.polyhedral import gws_points, wrench_vertices
 
 
 def _figure(width: float, height: float):
