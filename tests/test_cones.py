@@ -68,7 +68,7 @@ def test_common_set_lies_inside_truncated_cone(name):
 
 
 def test_paper_model_excludes_small_normal_forces():
-    """The paper's common set starts at f_n = (1 - 1/sqrt 2) fmax (GUIDE 2b)."""
+    """The paper's common set starts at f_n = (1 - 1/sqrt 2) fmax (docs/method.md#paper-two-ellipsoid-model)."""
     rng = np.random.default_rng(1)
     centers, shapes = contact_ellipsoids(one_contact(), EllipsoidCone("paper"))
     pts = sample_common_set(centers[0], shapes[0], 400_000, rng)

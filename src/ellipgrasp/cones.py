@@ -210,7 +210,7 @@ def ellipsoid_support(centers: np.ndarray, shapes: np.ndarray, directions: np.nd
     return np.sum(directions * centers, axis=-1) + np.sqrt(np.maximum(quad, 0.0))
 
 
-# ---------------------------------------------------------------------- pyramids (GUIDE section 3)
+# ---------------------------------------------------------------------- pyramids (docs/method.md#pyramids)
 def pyramid_edges(grasp: Grasp, sides: int = 6, circumscribed: bool = False) -> np.ndarray:
     """Edge directions of each contact's friction pyramid, with normal component 1.
 

@@ -1,6 +1,6 @@
 """The validated description of one grasp or a batch of grasps.
 
-Conventions (GUIDE section 1): normals point *into* the object, the direction in which a finger
+Conventions (docs/conventions.md): normals point *into* the object, the direction in which a finger
 pushes; points are taken relative to ``center`` (the wrench reference point); the wrench of a
 contact force f at p is ``[f, torque_scale * (p x f)]``.
 """

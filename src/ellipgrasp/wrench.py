@@ -1,6 +1,6 @@
 """Grasp maps G_i: contact force f_i -> its wrench (paper Eq. 1, the columns of G in Eq. 7).
 
-Three spaces (GUIDE section 1):
+Three spaces (docs/conventions.md#wrench-space-and-force-space):
 
 - ``"wrench"``, spatial: w = [f, gamma p x f] in R^6, G_i of shape (6, 3);
 - ``"wrench"``, planar: w = [fx, fy, gamma (p x f)_z] in R^3, G_i of shape (3, 2);

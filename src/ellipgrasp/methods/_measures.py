@@ -107,8 +107,8 @@ def nearest_point(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
     Works in A's eigenbasis (``lam`` its eigenvalues, ``g = V^T c``). Eigenvalues equal to 0 mark
     directions the ellipsoid does not extend in and are skipped (the caller adds the off-range
     part). Lagrange: the nearest boundary point is ``p = g + y`` with ``y_k = -g_k / (1 + t lam_k)``
-    and t the root of ``sum_k lam_k g_k^2 / (1 + t lam_k)^2 = m`` on ``t > -1 / max(lam)`` (GUIDE
-    section 2, one monotone root), solved in ``u = 1 + t max(lam)``.
+    and t the root of ``sum_k lam_k g_k^2 / (1 + t lam_k)^2 = m`` on ``t > -1 / max(lam)`` (one
+    monotone root, docs/method.md#exact-euclidean-distance), solved in ``u = 1 + t max(lam)``.
 
     Parameters
     ----------

@@ -27,7 +27,7 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = 100, to
 
     For ellipsoids ``{c_i + x : x^T M_i^+ x <= 1}`` every ``{(w - c)^T (sum_i M_i / beta_i)^-1 (w - c)
     <= 1}`` contains their sum, and ``phi = max_beta c^T (sum_i M_i / beta_i)^-1 c`` is at most 1
-    exactly when the origin lies in the sum (GUIDE 2b). The maximiser satisfies
+    exactly when the origin lies in the sum (docs/method.md#optimal-weights). The maximiser satisfies
     ``beta_i ~ sqrt(x^T M_i x)``, ``x = (sum_i M_i / beta_i)^-1 c``: that fixed point is iterated
     (damped by half) from the paper's beta_i = 1/m, keeping the largest phi seen.
 

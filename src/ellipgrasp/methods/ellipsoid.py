@@ -192,7 +192,7 @@ def evaluate_ellipsoid(
     kernel : ``"auto"`` (default: the compiled numba kernels wherever confocal is ``"exact"``), ``"numba"`` or ``"numpy"`` (the reference, by eigen-decomposition). Both give
         the same verdicts and values to rounding.
     weights : ``"uniform"`` (default: the paper's Eq. 13, beta_i = 1/m, level m) or ``"optimal"``
-        (beyond the paper, GUIDE 2b: per combination the contact weights that maximise
+        (beyond the paper, docs/method.md#optimal-weights: per combination the contact weights that maximise
         ``c^T (sum_i M_i / beta_i)^-1 c``, so that its verdict is exactly whether the origin lies in
         the Minkowski sum of that combination's ellipsoids; the measures are those of that
         ellipsoid at level 1, ``combination_e`` = m phi; numpy only).

@@ -1,7 +1,7 @@
 """The conventional baseline: polyhedral friction cones, qhull hulls and Ferrari-Canny epsilon.
 
 Each contact's cone is the inscribed pyramid with ``sides`` edges, truncated to
-``conv{min_force e_k, max_force e_k}`` (GUIDE section 3). Its wrench vertices are ``G_i v``.
+``conv{min_force e_k, max_force e_k}`` (docs/method.md#pyramids). Its wrench vertices are ``G_i v``.
 
 - L-infinity GWS (Ferrari-Canny W_Linf, paper Eq. 2): the hull of all V^m sums of one vertex per
   contact.

@@ -46,7 +46,7 @@ inner distance is at most the rounding error and its quality is negative: never 
 Where no inner set holds the origin, the quality is at least ``-|w0|``, ``w0 = sum_i min_force_i
 G_i n_i``: w0 lies in W, so the distance from the origin to W is at most |w0| (a finite floor).
 
-(The GUIDE's inner family ``(sum_i beta_i M_i)^-1`` on the simplex is contained in threshold 1:
+(The inner family ``(sum_i beta_i M_i)^-1`` on the simplex is contained in threshold 1:
 the argument above needs only beta_i <= 1, and beta = 1 is the largest such choice.)
 """
 
@@ -66,7 +66,7 @@ from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
 from ellipgrasp.methods.gws import contact_terms
 
 INNER = ("all", "threshold", "sqrt", "certificate")
-#: The sound verdict's margin per contact, relative to R_W (module docstring, step 4).
+#: The sound verdict's margin per contact, relative to R_W (module docstring, step 4; docs/references.md#step-5-rounding-margin).
 ROUNDING_MARGIN = 1e-6
 
 

@@ -2,7 +2,7 @@
 
 Every ellipsoid quality (d1, d2, d_min, the exact distance) is a distance to the boundary of an
 *approximate* GWS, whose shape relative to the true one changes from grasp to grasp; so it ranks
-grasps only roughly like the exact epsilon (GUIDE section 4: ``epsilon = min over unit u of h(u)``,
+grasps only roughly like the exact epsilon (docs/references.md#exact-epsilon: ``epsilon = min over unit u of h(u)``,
 h the support function of the true truncated cones). Finding that minimum is a non-convex search
 (``method="exact"`` spends milliseconds on it). The ellipsoids tell where to look: the direction
 in which the approximate GWS is weakest is the outward normal at the boundary point nearest the

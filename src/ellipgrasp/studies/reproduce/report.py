@@ -198,7 +198,7 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
     lines += [
         "## Where we differ from the paper",
         "",
-        "- **Torque scale.** The paper does not give gamma. We use the GUIDE's rule, 1 / (largest distance from the "
+        "- **Torque scale.** The paper does not give gamma. We use the project's rule (../conventions.md#reference-point-and-torque-scale), 1 / (largest distance from the "
         "centre of mass to a vertex), which also makes the result independent of the bunny's scale (unstated in the "
         "paper; pybullet's bunny is about 2 units tall).",
         "- **Polyhedral cone.** The paper's 6-sided cone has no stated orientation or apex. Ours is inscribed in the "

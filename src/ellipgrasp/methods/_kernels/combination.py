@@ -1,0 +1,190 @@
+"""One grasp's combinations (numba, inlined): every measure of each GWS ellipsoid (FULL mode), or the
+verdict with early rejection and d_min with pruning (SUMMARY and VERDICT modes)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ellipgrasp.methods._kernels.linalg import (FLAT_PIVOT, back, cholesky, dot, forward, tri_factor, tri_quad, tri_solve,
+                                                tridiagonal)
+from ellipgrasp.methods._kernels.roots import confocal, distance, line
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
+    """All measures of one GWS ellipsoid: out = [e, d1, d2, signed distance, status]; returns e < level.
+
+    status: 0 done; 1 leave to the reference.
+    """
+    out[4] = 0.0
+    tridiagonal(S, c, D, W, ta, tb, ct, q)
+    ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]  # the unshifted factor stays for d1 and d2
+    if not tri_factor(ta, tb, D, 0.0, FLAT_PIVOT, ip0, lr0):
+        out[4] = 1.0
+        return False
+    e = tri_solve(ip0, lr0, ct, y, h, D)  # h = A c
+    out[0] = e
+    inside = e < level
+    hn = np.sqrt(dot(h, h, D))
+    if hn == 0.0 or e < 1e-8 * level:  # origin at (or next to) the centre: directions degenerate
+        out[4] = 1.0
+        return inside
+    f2 = tri_quad(ip0, lr0, h, y, D)  # h^T A h
+    for i in range(D):
+        z[i] = h[i] / hn
+    d1 = line(ta, tb, D, level, e, h, hn, z, ip0, lr0, y)
+    if not confocal(ta, tb, ct, D, level, e, inside, h, f2, ips, lrs, y, u):
+        out[4] = 1.0
+        return inside
+    un = np.sqrt(dot(u, u, D))
+    for i in range(D):
+        u[i] /= un
+    d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
+    dist = distance(ta, tb, ct, D, level, e, hn * hn, f2, ips, lrs, y, z, q)
+    if dist < 0.0:
+        out[4] = 1.0
+        return inside
+    # a line that misses the ellipsoid takes minus the exact distance (docs/method.md#homothetic-measure-d1)
+    out[1] = d1 if np.isfinite(d1) else -dist
+    out[2] = d2 if np.isfinite(d2) else -dist
+    out[3] = dist if inside else -dist
+    return inside
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def assemble(centers, shapes, combos, j, S, c, D):
+    """Lower triangle of S = A_j^-1 = sum_i M_{i,k_i}, and c = c_j, for combination j."""
+    m = combos.shape[1]
+    for r in range(D):
+        c[r] = 0.0
+        for col in range(r + 1):
+            S[r, col] = 0.0
+    for i in range(m):
+        k = combos[j, i]
+        for r in range(D):
+            c[r] += centers[i, k, r]
+            for col in range(r + 1):
+                S[r, col] += shapes[i, k, r, col]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def grasp_full(centers, shapes, combos, level, b, res, per, w, D):
+    """Every measure of every combination of grasp b. res[:, b] = [fc, d_min, d1, d2, distance, status];
+    per[:, b, j] = [e, d1, d2, distance]. w: the work arrays (driver.Scratch)."""
+    S, c, W, ta, tb, ct, ip, lr, y, h, z, q, u, out = (w.S, w.c, w.W, w.ta, w.tb, w.ct, w.ip, w.lr, w.y, w.h, w.z,
+                                                        w.q, w.u, w.out)
+    J = combos.shape[0]
+    closed = True
+    best1 = np.inf
+    best2 = np.inf
+    bestd = np.inf
+    for j in range(J):
+        assemble(centers, shapes, combos, j, S, c, D)
+        inside = combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out)
+        if out[4] == 1.0:
+            res[5, b] = 1.0
+            return
+        for r in range(4):
+            per[r, b, j] = out[r]
+        best1 = min(best1, out[1])
+        best2 = min(best2, out[2])
+        bestd = min(bestd, out[3])
+        closed = closed and inside
+    res[0, b] = 1.0 if closed else 0.0
+    res[1, b] = min(best1, best2)
+    res[2, b] = best1
+    res[3, b] = best2
+    res[4, b] = bestd
+    res[5, b] = 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def grasp_summary(centers, shapes, combos, level, floor, b, res, verdict_only, w, D):
+    """Verdict with early rejection and, for force-closure grasps, d_min with pruning.
+
+    A combination's d1 and d2 are at least its exact distance, which is at least
+    ``(sqrt(|h|^2 + T (m - e)) - |h|) / T`` with h = A c and T = trace(A) >= max eig(A) (from
+    ``m = e(w) <= e + 2 |h| |w| + max eig(A) |w|^2`` on the boundary); d2 is computed only where that
+    bound is below the smallest value found so far, so d_min is exact. A rejected grasp gets the
+    rejection margin ``-(e - m) / (2 |h|)`` of its first failing combination. A force-closure grasp
+    whose smallest d1 is below ``floor`` gets that d1 (an upper bound of its d_min, below the
+    floor) without the d2 roots: a search that drops grasps below a floor needs no more.
+    res[:, b] = [fc, quality, status]; w: the work arrays (driver.Scratch). D is passed so that the
+    spatial call site's literal 6 unrolls.
+    """
+    Sj, Lj, cj, hj, zj, ej, hnj, lbj = w.Sj, w.Lj, w.cj, w.hj, w.zj, w.ej, w.hnj, w.lbj
+    W, ta, tb, ct, ip, lr, y, q, u, Linv = w.W, w.ta, w.tb, w.ct, w.ip, w.lr, w.y, w.q, w.u, w.Linv
+    J = combos.shape[0]
+    best = np.inf
+    for j in range(J):
+        S = Sj[j]
+        L = Lj[j]
+        c = cj[j]
+        assemble(centers, shapes, combos, j, S, c, D)
+        if not cholesky(S, L, D, 0.0, FLAT_PIVOT):
+            res[2, b] = 1.0
+            return
+        forward(L, c, y, D)
+        e = dot(y, y, D)
+        if verdict_only:
+            if e >= level:
+                res[0, b] = 0.0
+                res[2, b] = 0.0
+                return
+            continue
+        h = hj[j]
+        back(L, y, h, D)  # h = A c
+        hn = np.sqrt(dot(h, h, D))
+        if hn == 0.0 or e < 1e-8 * level:
+            res[2, b] = 1.0
+            return
+        if e >= level:
+            res[0, b] = 0.0
+            res[1, b] = -(e - level) / (2.0 * hn)
+            res[2, b] = 0.0
+            return
+        z = zj[j]
+        forward(L, h, z, D)
+        a = dot(z, z, D) / (hn * hn)
+        best = min(best, (np.sqrt(hn * hn + a * (level - e)) - hn) / a)
+        # T = trace(A) = |L^-1|_F^2
+        T = 0.0
+        for col in range(D):
+            for r in range(col, D):
+                t = 1.0 if r == col else 0.0
+                for k in range(col, r):
+                    t -= L[r, k] * Linv[k, col]
+                Linv[r, col] = t * L[r, r]
+                T += Linv[r, col] * Linv[r, col]
+        ej[j] = e
+        hnj[j] = hn
+        lbj[j] = (np.sqrt(hn * hn + T * (level - e)) - hn) / T
+    if not verdict_only and best >= floor:
+        for j in range(J):
+            if lbj[j] >= best:
+                continue
+            # d2 on the tridiagonal form (h and A c recomputed there; e and the verdict as above)
+            tridiagonal(Sj[j], cj[j], D, W, ta, tb, ct, q)
+            ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]
+            if not tri_factor(ta, tb, D, 0.0, 0.0, ip0, lr0):
+                res[2, b] = 1.0
+                return
+            e = tri_solve(ip0, lr0, ct, y, zj[j], D)
+            h = zj[j]
+            hn = np.sqrt(dot(h, h, D))
+            f2 = tri_quad(ip0, lr0, h, y, D)
+            if not confocal(ta, tb, ct, D, level, e, True, h, f2, ips, lrs, y, u):
+                res[2, b] = 1.0
+                return
+            un = np.sqrt(dot(u, u, D))
+            for i in range(D):
+                u[i] /= un
+            d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
+            if not np.isfinite(d2):
+                res[2, b] = 1.0
+                return
+            best = min(best, d2)
+    res[0, b] = 1.0
+    res[1, b] = best
+    res[2, b] = 0.0

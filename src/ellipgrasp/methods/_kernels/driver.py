@@ -1,0 +1,169 @@
+"""The kernels' entry point: :func:`run` takes a flat batch, splits it over threads (``prange``) and
+returns the rows of results; the per-thread work arrays travel as one :class:`Scratch`, the inputs as
+one :class:`Inputs`."""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit, prange
+
+from ellipgrasp.methods._kernels.combination import assemble, grasp_full, grasp_summary
+from ellipgrasp.methods._kernels.linalg import FLAT_PIVOT, back, cholesky, dot, forward
+from ellipgrasp.methods._kernels.terms import spatial_terms
+
+#: Kernel modes: every value of every combination; verdict and d_min; verdict only.
+FULL, SUMMARY, VERDICT = 0, 1, 2
+
+
+#: The kernels' inputs: raw spatial contacts (spatial True: points, normals (B, m, 3), center (B, 3),
+#: gamma (B,), cone model code and custom triples, mu, fmax, fmin (B, m), k ellipsoids per contact) or
+#: given per-contact terms (spatial False: centers (B, m, k, D), shapes (B, m, k, D, D)); the unused
+#: ones are small read-only placeholders.
+Inputs = namedtuple("Inputs", ["spatial", "points", "normals", "center", "gamma", "model", "triples", "mu", "fmax",
+                               "fmin", "k", "centers", "shapes"])
+#: One thread's work arrays: the per-contact terms being built, a combination's matrix, its factors and
+#: vectors, and per combination (J) the summary mode's kept factors and bounds.
+Scratch = namedtuple("Scratch", ["centers", "shapes", "GG", "gn", "pv", "S", "L", "W", "ta", "tb", "ct", "ip", "lr",
+                                 "c", "y", "h", "z", "q", "u", "out", "Sj", "Lj", "cj", "hj", "zj", "ej", "hnj", "lbj",
+                                 "Linv"])
+
+
+@njit(cache=True, error_model="numpy")
+def new_scratch(J, m, k, D):
+    """Work arrays for grasps with m contacts, k ellipsoids each, J combinations, wrench dimension D."""
+    # ip, lr: two factorisations' scratch (the unshifted one, then the shifted ones of the roots)
+    return Scratch(np.empty((m, k, D)), np.empty((m, k, D, D)), np.empty((6, 6)), np.empty(6), np.empty(3),
+                   np.empty((D, D)), np.zeros((D, D)), np.empty((D, D)), np.empty(D), np.zeros(D), np.empty(D),
+                   np.empty(2 * D), np.zeros(2 * D), np.empty(D), np.empty(D), np.empty(D), np.empty(D), np.empty(D),
+                   np.empty(D), np.empty(5), np.empty((J, D, D)), np.zeros((J, D, D)), np.empty((J, D)),
+                   np.empty((J, D)), np.empty((J, D)), np.empty(J), np.empty(J), np.empty(J), np.zeros((D, D)))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _quick_rejection(x, combos, level, mode, b, res, w):
+    """The paper's quick rejection, spatial: the first combination (every contact's first ellipsoid)
+    needs only the first ellipsoids' terms. True when grasp b is decided (rejected or flagged)."""
+    S, L, c, y, h = w.S, w.L, w.c, w.y, w.h
+    spatial_terms(x, b, w, 0, 1)
+    assemble(w.centers, w.shapes, combos, 0, S, c, 6)
+    if not cholesky(S, L, 6, 0.0, FLAT_PIVOT):
+        res[2, b] = 1.0
+        return True
+    forward(L, c, y, 6)
+    e = dot(y, y, 6)
+    if e < level:
+        return False
+    res[0, b] = 0.0
+    res[2, b] = 0.0
+    if mode == SUMMARY:
+        back(L, y, h, 6)
+        hn = np.sqrt(dot(h, h, 6))
+        if hn == 0.0:
+            res[2, b] = 1.0
+        res[1, b] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _range(start, stop, x, combos, level, floor, mode, res, per):
+    """Grasps start..stop-1: per-contact terms from the raw contacts (spatial) or given. Returns the
+    number of grasps left to the reference (status 1)."""
+    J, m = combos.shape
+    D = 6 if x.spatial else x.centers.shape[3]
+    w = new_scratch(J, m, x.k, D)
+    for b in range(start, stop):
+        if x.spatial and mode != FULL:
+            if _quick_rejection(x, combos, level, mode, b, res, w):
+                continue
+            spatial_terms(x, b, w, 1, x.k)
+            C, M = w.centers, w.shapes
+        elif x.spatial:
+            spatial_terms(x, b, w, 0, x.k)
+            C, M = w.centers, w.shapes
+        else:
+            C, M = x.centers[b], x.shapes[b]
+        if mode == FULL and x.spatial:
+            grasp_full(C, M, combos, level, b, res, per, w, 6)
+        elif mode == FULL:
+            grasp_full(C, M, combos, level, b, res, per, w, D)
+        elif x.spatial:
+            grasp_summary(C, M, combos, level, floor, b, res, mode == VERDICT, w, 6)
+        else:
+            grasp_summary(C, M, combos, level, floor, b, res, mode == VERDICT, w, D)
+    flagged = 0
+    for b in range(start, stop):
+        if res[res.shape[0] - 1, b] == 1.0:
+            flagged += 1
+    return flagged
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _parallel(blocks, x, combos, level, floor, mode, res, per):
+    B = res.shape[1]
+    flagged = 0
+    for blk in prange(blocks):
+        flagged += _range(blk * B // blocks, (blk + 1) * B // blocks, x, combos, level, floor, mode, res, per)
+    return flagged
+
+
+#: Below this many grasps the serial kernel runs (no thread start-up).
+PARALLEL_FROM = 512
+
+
+MODELS = {"paper": 0, "single": 1, "custom": 2}
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+#: Unused arguments (the kernels never write them). Every read-only input is passed read-only (the
+#: grasp's arrays are), so that numba compiles one signature for every path instead of one per mix.
+_PLACEHOLDERS = tuple(_readonly(np.zeros((1,) * n)) for n in (2, 3, 4, 5))
+
+
+_NO_PER = np.zeros((4, 1, 1))
+
+
+_NO_TRIPLES = _readonly(np.zeros((1, 3)))
+
+
+def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None, floor=-np.inf):
+    """Run a kernel on a flat batch.
+
+    Spatial wrench space: ``arrays`` (points (B, m, 3), normals (B, m, 3), center (B, 3),
+    torque_scale (B,), friction, max_force, min_force (B, m)) and the EllipsoidCone ``cone`` (terms
+    built in the kernel). Otherwise the per-contact terms centers (B, m, k, D) and shapes
+    (B, m, k, D, D). ``floor`` (SUMMARY only): force-closure grasps whose d_min is certainly below
+    it get an upper bound of d_min below it (the smallest d1) instead of d_min (see grasp_summary).
+
+    Returns
+    -------
+    res : (6, B) for FULL (rows fc, d_min, d1, d2, distance, status), (3, B) otherwise (rows fc,
+        quality, status); per : (4, B, J) for FULL (rows e, d1, d2, distance); flagged : int, the
+        number of grasps with status 1 (to be recomputed by the reference).
+    """
+    spatial = arrays is not None
+    B, m = (arrays[0].shape[:2] if spatial else centers.shape[:2])
+    J = len(combos)
+    res = np.empty((6 if mode == FULL else 3, B))
+    per = np.empty((4, B, J)) if mode == FULL else _NO_PER
+    d2, d3, d4, d5 = _PLACEHOLDERS
+    if spatial:
+        triples = (_readonly(np.array(cone.ellipsoids, dtype=np.float64).reshape(-1, 3)) if cone.name == "custom"
+                   else _NO_TRIPLES)
+        points, normals, center, torque_scale, friction, max_force, min_force = arrays
+        inputs = Inputs(True, points, normals, center, torque_scale, MODELS[cone.name], triples, friction, max_force,
+                        min_force, cone.count, d4, d5)
+    else:
+        inputs = Inputs(False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, centers.shape[2],
+                        _readonly(np.ascontiguousarray(centers)), _readonly(np.ascontiguousarray(shapes)))
+    args = (inputs, combos, float(m), float(floor), mode, res, per)
+    if B >= PARALLEL_FROM:
+        flagged = _parallel(min(B // 64, 256), *args)
+    else:
+        flagged = _range(0, B, *args)
+    return res, per, flagged
