@@ -4,9 +4,10 @@ built-in trimesh.creation shapes, 4 fingers, friction 0.5, max force 5 N.
 For each object: the planner with the default settings and a 0.5 s budget for ``--seeds`` seeds,
 and ``--long-seeds`` 30 s searches in each of three modes (the default; screening by the
 one-ellipsoid model, which finds other basins; and contacts anywhere on the surface, a 12,000-point
-cloud, so that the reference is not limited to the default's contacts near the convex hull). Prints each 0.5 s run's best quality over the best
-quality of all the 30 s searches of that object. The target: at least 0.90, with a
-force-closure grasp. Run alone: the budget is wall-clock time, so a busy machine gives fewer rounds.
+cloud, so that the reference is not limited to the default's contacts near the convex hull).
+Prints each 0.5 s run's best quality over the best quality of all the 30 s searches of that
+object. The target: at least 0.90, with a force-closure grasp. Run alone: the budget is
+wall-clock time, so a busy machine gives fewer rounds.
 
     python benchmarks/plan_budget.py [--seeds 10] [--long 30] [--long-seeds 1] [--objects bunny,box]
 """

@@ -13,10 +13,9 @@ import time
 
 import numpy as np
 
-from ellipgrasp.testing import random_grasps
-
 from ellipgrasp import evaluate
 from ellipgrasp.mesh import demo_object, facet_grasps
+from ellipgrasp.testing import random_grasps
 
 KEYS = ("quality", "d1", "d2", "distance", "combination_e", "combination_d1", "combination_d2", "combination_distance")
 

@@ -7,8 +7,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ellipgrasp.studies.accuracy import compare
 from ellipgrasp.cli import main
+from ellipgrasp.studies.accuracy import compare
 
 
 def test_compare_counts_by_hand():

@@ -4,10 +4,10 @@ import json
 
 import numpy as np
 
-from ellipgrasp.testing import random_grasps
 from ellipgrasp import evaluate, evaluate_stream
 from ellipgrasp.cli import main
 from ellipgrasp.mesh import distinct_choices
+from ellipgrasp.testing import random_grasps
 
 
 def test_bench_quick_json_has_every_figure(capsys):

@@ -244,8 +244,8 @@ def test_show_output_paths_are_checked_first(tmp_path, capsys, option, path, mes
 
 def test_show_write_failure_names_the_option(tmp_path, capsys, monkeypatch):
     """An OSError while writing the page becomes one line naming --out and the path."""
-    import ellipgrasp.viz.scene
     import ellipgrasp.viz.page
+    import ellipgrasp.viz.scene
 
     def refuse(path, scene):
         raise PermissionError(errno.EACCES, "Permission denied", path)
@@ -276,7 +276,7 @@ def test_memory_interrupt_and_os_errors_are_one_line(capsys, monkeypatch, raised
     def fail(path):
         raise raised
 
-    monkeypatch.setattr("ellipgrasp.cli.read_grasps", fail)
+    monkeypatch.setattr("ellipgrasp.cli.commands.read_grasps", fail)
     assert main(["evaluate", "x.json"]) == code
     err = capsys.readouterr().err
     assert err.strip() == message and len(err.splitlines()) == 1
@@ -287,7 +287,7 @@ def test_unexpected_exceptions_keep_their_traceback(monkeypatch):
     def fail(path):
         raise RuntimeError("a bug")
 
-    monkeypatch.setattr("ellipgrasp.cli.read_grasps", fail)
+    monkeypatch.setattr("ellipgrasp.cli.commands.read_grasps", fail)
     with pytest.raises(RuntimeError, match="a bug"):
         main(["evaluate", "x.json"])
 
@@ -297,10 +297,10 @@ def test_warnings_print_as_one_line(capsys, monkeypatch):
     import warnings
 
     def warn_then_fail(path):
-        warnings.warn("first line\nsecond line", UserWarning)
+        warnings.warn("first line\nsecond line", UserWarning, stacklevel=1)
         raise ValueError("bad")
 
-    monkeypatch.setattr("ellipgrasp.cli.read_grasps", warn_then_fail)
+    monkeypatch.setattr("ellipgrasp.cli.commands.read_grasps", warn_then_fail)
     assert main(["evaluate", "x.json"]) == 2
     assert capsys.readouterr().err.splitlines() == ["ellipgrasp: warning: first line\\nsecond line",
                                                      "ellipgrasp: error: bad"]

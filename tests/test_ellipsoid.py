@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize
 
-from ellipgrasp.testing import TETRAHEDRON, antipodal_grasp, random_grasps, random_rotation, tetrahedral_grasp
 from ellipgrasp import Grasp, ellipsoid_force_closure, evaluate, gws_ellipsoids
 from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
 from ellipgrasp.methods.gws import contact_terms
 from ellipgrasp.studies.paper import planar_study_grasp, switching_angle
+from ellipgrasp.testing import TETRAHEDRON, antipodal_grasp, random_grasps, random_rotation, tetrahedral_grasp
 
 MU, F = 0.5, 5.0
 

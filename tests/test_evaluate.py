@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from ellipgrasp.testing import random_grasps, tetrahedral_grasp
 from ellipgrasp import Grasp, evaluate, method_options
+from ellipgrasp.testing import random_grasps, tetrahedral_grasp
 
 
 def test_default_method_is_ellipsoid_with_paper_cone():
@@ -38,7 +38,8 @@ def test_method_options_lists_defaults():
     "method, options, message",
     [
         ("simplex", {}, r"method must be one of 'ellipsoid' \| 'polyhedral' \| 'exact' \| 'sound'; got 'simplex'"),
-        ("ellipsoid", {"sides": 8}, r"option 'sides' is not an option of method 'ellipsoid'; expected one of: cone, space, confocal"),
+        ("ellipsoid", {"sides": 8},
+         r"option 'sides' is not an option of method 'ellipsoid'; expected one of: cone, space, confocal"),
         ("polyhedral", {"cone": "paper"}, r"option 'cone' is not an option of method 'polyhedral'"),
         ("ellipsoid", {"space": "torque"}, r"space must be one of 'wrench' \| 'force'; got 'torque'"),
         ("ellipsoid", {"confocal": "approx"}, r"confocal must be one of 'exact' \| 'paper'"),
@@ -72,7 +73,8 @@ def test_custom_cone_list_through_evaluate():
 def test_methods_agree_on_clear_cases():
     """A tetrahedral grasp closes by both methods; fingers on one side close by neither."""
     good = tetrahedral_grasp()
-    side = Grasp([[1.0, 0, 0], [0, 1.0, 0], [0.7, 0.7, 0.1]], [[-1.0, 0, 0], [0, -1.0, 0], [-0.7, -0.7, -0.1] / np.linalg.norm([0.7, 0.7, 0.1])], 0.3, 5.0)
+    third = [-0.7, -0.7, -0.1] / np.linalg.norm([0.7, 0.7, 0.1])
+    side = Grasp([[1.0, 0, 0], [0, 1.0, 0], [0.7, 0.7, 0.1]], [[-1.0, 0, 0], [0, -1.0, 0], third], 0.3, 5.0)
     for method in ("ellipsoid", "polyhedral"):
         assert evaluate(good, method).force_closure
         assert not evaluate(side, method).force_closure

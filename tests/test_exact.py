@@ -5,7 +5,6 @@ import pytest
 
 from ellipgrasp import Grasp, evaluate, polyhedral_force_closure
 from ellipgrasp.methods.exact import search_directions, support_function
-
 from ellipgrasp.testing import random_grasps
 
 

@@ -98,7 +98,8 @@ def test_indexing_and_reshape_keep_values():
         (dict(center=[0.0, 0.0]), r"center must have shape \(\.\.\., 3\)"),
         (dict(tangents=[[1.0, 0, 0]]), r"tangents must have shape \(\.\.\., 3, 3\)"),
         (dict(tangents=[[-1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]]), r"tangents must not be parallel to normals"),
-        (dict(points=[[[0.0, 0, 0]] * 3] * 2, normals=[[N3] * 3]), r"normals must have a batch shape broadcastable with the others"),
+        (dict(points=[[[0.0, 0, 0]] * 3] * 2, normals=[[N3] * 3]),
+         r"normals must have a batch shape broadcastable with the others"),
     ],
 )
 def test_bad_input_names_the_argument(kwargs, message):

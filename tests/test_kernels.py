@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from ellipgrasp.testing import random_grasps
 from ellipgrasp import Grasp, ellipsoid_force_closure, evaluate
 from ellipgrasp.mesh import demo_object, facet_grasps
+from ellipgrasp.testing import random_grasps
 
 pytest.importorskip("numba")
 

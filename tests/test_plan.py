@@ -9,7 +9,8 @@ import pytest
 from ellipgrasp import Grasp, evaluate
 from ellipgrasp.cli import main
 from ellipgrasp.mesh import resolve_object
-from ellipgrasp.mesh.planning import antipodal_partners, hull_depth, plan_grasps, SurfaceCloud
+from ellipgrasp.mesh.cloud import SurfaceCloud, antipodal_partners, hull_depth
+from ellipgrasp.mesh.planning import plan_grasps
 
 
 def test_planned_grasps_are_on_the_sphere_distinct_and_scored_like_evaluate():
@@ -163,3 +164,19 @@ def test_a_reach_that_leaves_too_few_points_names_itself():
     with pytest.raises(ValueError, match="reach 0.0 leaves"):
         plan_grasps(obj, reach=0.0, check=False, rounds=1)
     assert plan_grasps(obj, fingers=3, top=1, reach=None, check=False, rounds=3).grasps
+
+
+def test_planner_options_are_checked_once_and_named():
+    """PlanOptions refuses bad values with the option's name; an unknown setting is named too."""
+    from ellipgrasp.mesh import PlanOptions
+
+    obj = resolve_object("icosphere")
+    with pytest.raises(ValueError, match="fingers"):
+        PlanOptions(fingers=1)
+    with pytest.raises(ValueError, match="screen_share"):
+        plan_grasps(obj, screen_share=0.0)
+    with pytest.raises(ValueError, match="'finger' is not a planner option"):
+        plan_grasps(obj, finger=3)
+    options = PlanOptions(fingers=3, rounds=2, check=False, top=1)
+    assert plan_grasps(obj, options).settings["fingers"] == 3
+    assert plan_grasps(obj, options, fingers=2).settings["fingers"] == 2  # settings replace the options' values

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from ellipgrasp.testing import planar_pair, random_grasps, random_rotation
 from ellipgrasp import Grasp, evaluate, polyhedral_epsilon, polyhedral_force_closure
 from ellipgrasp.methods.polyhedral import hull_epsilon, lp_force_closure
 from ellipgrasp.studies.paper import planar_study_grasp, switching_angle
+from ellipgrasp.testing import planar_pair, random_grasps, random_rotation
 
 MU, F = 0.5, 5.0
 

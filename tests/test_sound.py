@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 
 from ellipgrasp import evaluate
-from ellipgrasp.methods.exact import support_function
-from ellipgrasp.methods.sound import _psd_sqrt
-from ellipgrasp.methods.gws import contact_terms
 from ellipgrasp.cones import resolve_cone
-
+from ellipgrasp.methods.exact import support_function
+from ellipgrasp.methods.gws import contact_terms
+from ellipgrasp.methods.sound import _psd_sqrt
 from ellipgrasp.testing import random_grasps
 
 

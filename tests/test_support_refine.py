@@ -6,7 +6,6 @@ import pytest
 from ellipgrasp import evaluate
 from ellipgrasp.methods.exact import support_function
 from ellipgrasp.methods.support_refine import weakest_directions
-
 from ellipgrasp.testing import random_grasps
 
 

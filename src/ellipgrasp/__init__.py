@@ -5,12 +5,12 @@ Start with :func:`evaluate` on a :class:`Grasp`.
 
 from ellipgrasp.cones import EllipsoidCone
 from ellipgrasp.evaluation import METHODS, evaluate, evaluate_stream, method_options
-from ellipgrasp.result import Evaluation
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure, evaluate_ellipsoid, gws_ellipsoids
 from ellipgrasp.methods.exact import evaluate_exact
 from ellipgrasp.methods.polyhedral import evaluate_polyhedral, polyhedral_epsilon, polyhedral_force_closure
 from ellipgrasp.methods.sound import evaluate_sound
+from ellipgrasp.result import Evaluation
 
 __version__ = "0.1.0"
 

@@ -8,7 +8,8 @@ got (10, 4)."
 from __future__ import annotations
 
 import numbers
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
@@ -73,10 +74,11 @@ def _object_to_float(array: np.ndarray, name: str) -> np.ndarray:
     return out
 
 
-def require_finite(array: np.ndarray, name: str) -> None:
-    """Raise ValueError when ``array`` holds NaN or inf."""
+def require_finite(array: np.ndarray, name: str) -> np.ndarray:
+    """``array`` itself; ValueError when it holds NaN or inf."""
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be finite; got NaN or inf.")
+    return array
 
 
 def require_choice(value: Any, name: str, choices: Iterable[str]) -> str:

@@ -10,18 +10,19 @@ The common set of a model's ellipsoids approximates the truncated cone
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from ellipgrasp._validate import as_float_array
+from ellipgrasp.choices import CONE_NAMES
 from ellipgrasp.grasp import Grasp
 
 #: Most ellipsoids a custom cone model may list (each multiplies the k^m combinations).
 MAX_CUSTOM_ELLIPSOIDS = 16
 
-CONE_NAMES = ("paper", "single", "tight")
 
 #: The ``"tight"`` model in units (max_force, friction x max_force, max_force): a side ellipsoid
 #: tangent to the cone along a circle (a^2 = mu^2 (o^2 - c^2)), reaching down to f_n = 0.377, and a
@@ -122,7 +123,7 @@ def inscribed_ellipsoid(friction: np.ndarray, max_force: np.ndarray, min_force: 
     return o, a, c
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _named_cone(name: str) -> EllipsoidCone:
     return EllipsoidCone(name)
 

@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import functools
 import inspect
-from typing import Any, Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
 
-from ellipgrasp.result import Evaluation
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
 from ellipgrasp.methods.exact import evaluate_exact
 from ellipgrasp.methods.polyhedral import evaluate_polyhedral
 from ellipgrasp.methods.sound import evaluate_sound
+from ellipgrasp.result import Evaluation
 
 __all__ = ["METHODS", "Evaluation", "evaluate", "evaluate_stream", "method_options"]
 
@@ -36,13 +37,13 @@ def method_options(method: str) -> dict[str, Any]:
     return dict(_signature_defaults(method))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _signature_defaults(method: str) -> tuple[tuple[str, Any], ...]:
     parameters = list(inspect.signature(METHODS[method]).parameters.values())[1:]
     return tuple((p.name, p.default) for p in parameters)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _option_names(method: str) -> frozenset[str]:
     return frozenset(name for name, _ in _signature_defaults(method))
 

@@ -100,69 +100,30 @@ class Grasp:
         center: Any = None,
         tangents: Any = None,
     ) -> None:
-        points = as_float_array(points, "points")
-        normals = as_float_array(normals, "normals")
-        if points.ndim < 2 or points.shape[-1] not in (2, 3):
-            raise ValueError(f"points must have shape (..., m, 3) or (..., m, 2); got {points.shape}.")
-        dim = points.shape[-1]
-        if normals.ndim < 2 or normals.shape[-1] != dim:
-            raise ValueError(f"normals must have shape (..., m, {dim}) like points; got {normals.shape}.")
-        if normals.shape[-2] != points.shape[-2]:
-            raise ValueError(
-                f"normals must have the same number of contacts m as points ({points.shape[-2]}); got {normals.shape}."
-            )
-        m = points.shape[-2]
-        if m < 1:
-            raise ValueError(f"points must hold at least one contact; got shape {points.shape}.")
-        require_finite(points, "points")
-        require_finite(normals, "normals")
-
+        points, normals = _contact_arrays(points, normals)
+        dim, m = points.shape[-1], points.shape[-2]
         extras = {}
         for name, value in (("friction", friction), ("max_force", max_force), ("min_force", min_force)):
-            array = as_float_array(value, name)
-            require_finite(array, name)
-            extras[name] = array
-        gamma = as_float_array(torque_scale, "torque_scale")
-        require_finite(gamma, "torque_scale")
+            extras[name] = require_finite(as_float_array(value, name), name)
+        gamma = require_finite(as_float_array(torque_scale, "torque_scale"), "torque_scale")
         ref = np.zeros(dim) if center is None else as_float_array(center, "center")
         if ref.ndim < 1 or ref.shape[-1] != dim:
             raise ValueError(f"center must have shape (..., {dim}); got {ref.shape}.")
         require_finite(ref, "center")
-        t1 = None
-        if tangents is not None:
-            if dim != 3:
-                raise ValueError("tangents must be None for planar grasps; a planar contact has one tangent.")
-            t1 = as_float_array(tangents, "tangents")
-            if t1.ndim < 2 or t1.shape[-1] != 3 or t1.shape[-2] != m:
-                raise ValueError(f"tangents must have shape (..., {m}, 3); got {t1.shape}.")
-            require_finite(t1, "tangents")
+        t1 = None if tangents is None else _tangent_array(tangents, dim, m)
 
         leading = [("points", points.shape[:-2]), ("normals", normals.shape[:-2])]
         leading += [(name, a.shape[:-1] if a.ndim else ()) for name, a in extras.items()]
         leading += [("torque_scale", gamma.shape), ("center", ref.shape[:-1])]
         leading += [] if t1 is None else [("tangents", t1.shape[:-2])]
-        batch = ()
-        for name, shape in leading:  # the first argument that does not fit is the one named
-            try:
-                batch = np.broadcast_shapes(batch, shape)
-            except ValueError:
-                raise ValueError(f"{name} must have a batch shape broadcastable with the others' {batch}; got "
-                                 f"{shape} (its full shape: per-contact values end in m = {m}).") from None
+        batch = _batch_shape(leading, m)
 
         points = broadcast_or_raise(points, batch + (m, dim), "points", "shape")
         normals = _unit_rows(broadcast_or_raise(normals, batch + (m, dim), "normals", "shape"), "normals")
         per_contact = {
             name: broadcast_or_raise(array, batch + (m,), name, "shape (..., m) =") for name, array in extras.items()
         }
-        if np.any(per_contact["friction"] <= 0.0):
-            raise ValueError("friction must be > 0; got a value <= 0.")
-        if np.any(per_contact["friction"] > MAX_FRICTION):
-            raise ValueError(f"friction must be <= {MAX_FRICTION:g} (a cone of half-angle 90 degrees to within 1e-6 rad); "
-                             f"got {float(np.max(per_contact['friction'])):.3g}.")
-        if np.any(per_contact["min_force"] < 0.0):
-            raise ValueError("min_force must be >= 0; got a negative value.")
-        if np.any(per_contact["max_force"] <= per_contact["min_force"]):
-            raise ValueError("max_force must be > min_force; got max_force <= min_force.")
+        _check_forces(per_contact)
         gamma = broadcast_or_raise(gamma, batch, "torque_scale", "the batch shape")
         if np.any(gamma <= 0.0):
             raise ValueError("torque_scale must be > 0; got a value <= 0.")
@@ -172,28 +133,9 @@ class Grasp:
         if not np.all(np.isfinite(arm)):
             raise ValueError("points, center and torque_scale must keep torque_scale * (points - center) within "
                              "float64's range (|x| < 1.8e308); got an overflow.")
-
-        if dim == 3:
-            if t1 is None:
-                t1 = default_tangents(normals)
-            else:
-                t1 = broadcast_or_raise(t1, batch + (m, 3), "tangents", "shape")
-                t1 = t1 - np.sum(t1 * normals, axis=-1, keepdims=True) * normals
-                length = np.linalg.norm(t1, axis=-1, keepdims=True)
-                if np.any(length < 1e-9):
-                    raise ValueError("tangents must not be parallel to normals; got a tangent along its normal.")
-                t1 = t1 / length
-        else:
-            t1 = np.stack([-normals[..., 1], normals[..., 0]], axis=-1)
-
-        for name, value in (
-            ("points", points),
-            ("normals", normals),
-            *per_contact.items(),
-            ("torque_scale", gamma),
-            ("center", ref),
-            ("tangents", t1),
-        ):
+        t1 = _frame_tangents(normals, None if t1 is None else broadcast_or_raise(t1, batch + (m, 3), "tangents", "shape"))
+        for name, value in (("points", points), ("normals", normals), *per_contact.items(), ("torque_scale", gamma),
+                            ("center", ref), ("tangents", t1)):
             array = np.array(value, dtype=np.float64, order="C")  # own, C-contiguous copy
             array.setflags(write=False)
             object.__setattr__(self, name, array)
@@ -233,7 +175,7 @@ class Grasp:
             return np.stack([self.tangents, t2, self.normals], axis=-1)
         return np.stack([self.tangents, self.normals], axis=-1)
 
-    def with_forces(self, max_force: Any = None, min_force: Any = None) -> "Grasp":
+    def with_forces(self, max_force: Any = None, min_force: Any = None) -> Grasp:
         """The same contacts with other normal-force bounds (validated like the constructor's)."""
         planar = self.dim == 2
         return Grasp(self.points, self.normals, self.friction,
@@ -241,7 +183,7 @@ class Grasp:
                      self.min_force if min_force is None else min_force,
                      self.torque_scale, self.center, None if planar else self.tangents)
 
-    def _replace(self, **arrays: np.ndarray) -> "Grasp":
+    def _replace(self, **arrays: np.ndarray) -> Grasp:
         """The same grasp with some stored arrays replaced by already valid ones of the same shapes
         (no re-validation: for internal changes of units)."""
         new = object.__new__(Grasp)
@@ -255,7 +197,7 @@ class Grasp:
             object.__setattr__(new, name, value)
         return new
 
-    def reshape(self, *shape: int) -> "Grasp":
+    def reshape(self, *shape: int) -> Grasp:
         """The same grasps with another batch shape."""
         if len(shape) == 1 and isinstance(shape[0], tuple):
             shape = shape[0]
@@ -263,13 +205,13 @@ class Grasp:
             return self
         return self._map(lambda a, tail: a.reshape(tuple(shape) + a.shape[a.ndim - tail :]))
 
-    def __getitem__(self, index: Any) -> "Grasp":
+    def __getitem__(self, index: Any) -> Grasp:
         """Index the batch dimensions: ``grasp[3]``, ``grasp[mask]``, ``grasp[:10]``."""
         if not self.batch_shape:
             raise IndexError("a single grasp has no batch dimension to index.")
         return self._map(lambda a, tail: a[index])
 
-    def _map(self, fn) -> "Grasp":
+    def _map(self, fn) -> Grasp:
         """Apply ``fn(array, trailing_ndim)`` to every stored array; no re-validation needed."""
         tails = {"points": 2, "normals": 2, "friction": 1, "max_force": 1, "min_force": 1,
                  "torque_scale": 0, "center": 1, "tangents": 2}
@@ -286,3 +228,70 @@ class Grasp:
     def __repr__(self) -> str:
         kind = "spatial" if self.dim == 3 else "planar"
         return f"Grasp({kind}, contacts={self.contact_count}, batch_shape={self.batch_shape})"
+
+
+def _contact_arrays(points: Any, normals: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Checked (..., m, d) points and normals (d = 2 or 3, m >= 1, finite), not yet broadcast."""
+    points = as_float_array(points, "points")
+    normals = as_float_array(normals, "normals")
+    if points.ndim < 2 or points.shape[-1] not in (2, 3):
+        raise ValueError(f"points must have shape (..., m, 3) or (..., m, 2); got {points.shape}.")
+    dim = points.shape[-1]
+    if normals.ndim < 2 or normals.shape[-1] != dim:
+        raise ValueError(f"normals must have shape (..., m, {dim}) like points; got {normals.shape}.")
+    if normals.shape[-2] != points.shape[-2]:
+        raise ValueError(
+            f"normals must have the same number of contacts m as points ({points.shape[-2]}); got {normals.shape}."
+        )
+    if points.shape[-2] < 1:
+        raise ValueError(f"points must hold at least one contact; got shape {points.shape}.")
+    return require_finite(points, "points"), require_finite(normals, "normals")
+
+
+def _tangent_array(tangents: Any, dim: int, m: int) -> np.ndarray:
+    """Checked (..., m, 3) first tangents (spatial grasps only)."""
+    if dim != 3:
+        raise ValueError("tangents must be None for planar grasps; a planar contact has one tangent.")
+    t1 = as_float_array(tangents, "tangents")
+    if t1.ndim < 2 or t1.shape[-1] != 3 or t1.shape[-2] != m:
+        raise ValueError(f"tangents must have shape (..., {m}, 3); got {t1.shape}.")
+    return require_finite(t1, "tangents")
+
+
+def _batch_shape(leading: list[tuple[str, tuple[int, ...]]], m: int) -> tuple[int, ...]:
+    """The broadcast of the arguments' batch shapes; the first argument that does not fit is named."""
+    batch: tuple[int, ...] = ()
+    for name, shape in leading:
+        try:
+            batch = np.broadcast_shapes(batch, shape)
+        except ValueError:
+            raise ValueError(f"{name} must have a batch shape broadcastable with the others' {batch}; got "
+                             f"{shape} (its full shape: per-contact values end in m = {m}).") from None
+    return batch
+
+
+def _check_forces(per_contact: dict[str, np.ndarray]) -> None:
+    """0 < friction <= MAX_FRICTION and 0 <= min_force < max_force, contact by contact."""
+    if np.any(per_contact["friction"] <= 0.0):
+        raise ValueError("friction must be > 0; got a value <= 0.")
+    if np.any(per_contact["friction"] > MAX_FRICTION):
+        raise ValueError(f"friction must be <= {MAX_FRICTION:g} (a cone of half-angle 90 degrees to within 1e-6 rad); "
+                         f"got {float(np.max(per_contact['friction'])):.3g}.")
+    if np.any(per_contact["min_force"] < 0.0):
+        raise ValueError("min_force must be >= 0; got a negative value.")
+    if np.any(per_contact["max_force"] <= per_contact["min_force"]):
+        raise ValueError("max_force must be > min_force; got max_force <= min_force.")
+
+
+def _frame_tangents(normals: np.ndarray, t1: np.ndarray | None) -> np.ndarray:
+    """Each contact's first unit tangent: the given one projected onto the tangent plane (spatial),
+    :func:`default_tangents` without one, or the normal turned by +90 degrees (planar)."""
+    if normals.shape[-1] == 2:
+        return np.stack([-normals[..., 1], normals[..., 0]], axis=-1)
+    if t1 is None:
+        return default_tangents(normals)
+    t1 = t1 - np.sum(t1 * normals, axis=-1, keepdims=True) * normals
+    length = np.linalg.norm(t1, axis=-1, keepdims=True)
+    if np.any(length < 1e-9):
+        raise ValueError("tangents must not be parallel to normals; got a tangent along its normal.")
+    return t1 / length

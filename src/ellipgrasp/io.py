@@ -1,4 +1,5 @@
-"""Reading grasps from JSON (the command line's input format).
+"""Grasps as JSON, both ways: :func:`read_grasps` (the command line's input) and :func:`grasp_record` /
+:func:`write_grasps` (what ``ellipgrasp plan --format json`` writes, readable again).
 
 A file holds either one grasp object or ``{"defaults": {...}, "grasps": [...]}``. A grasp object
 has ``points`` and ``normals`` (lists of m [x, y, z] or [x, y] rows) and may set ``name``,
@@ -134,7 +135,8 @@ def grasps_from_data(data: Any, source: str = "grasps") -> list[tuple[str, Grasp
     defaults, items = _unpack(data, source)
     unknown_defaults = [key for key in defaults if key not in GRASP_KEYS]
     if unknown_defaults:
-        raise ValueError(f"{source}: unknown key {unknown_defaults[0]!r} in 'defaults'; expected some of {', '.join(GRASP_KEYS[2:])}.")
+        raise ValueError(f"{source}: unknown key {unknown_defaults[0]!r} in 'defaults'; "
+                         f"expected some of {', '.join(GRASP_KEYS[2:])}.")
     _check_values(defaults, f"{source}: defaults")
     grasps = []
     for index, item in enumerate(items):
@@ -172,7 +174,8 @@ def _decode(raw: bytes, path: str) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as error:
-        raise ValueError(f"grasps file {path!r} is not valid JSON: {error.msg} at line {error.lineno}, column {error.colno}.") from None
+        raise ValueError(f"grasps file {path!r} is not valid JSON: {error.msg} at line {error.lineno}, "
+                         f"column {error.colno}.") from None
     except RecursionError:
         raise ValueError(f"grasps file {path!r} nests arrays or objects too deeply to read.") from None
     except ValueError as error:  # e.g. an integer of over 4300 digits
@@ -191,3 +194,50 @@ def read_grasps(path: str | os.PathLike) -> list[tuple[str, Grasp]]:
     except OSError as error:
         raise ValueError(f"grasps file {path!r} cannot be read: {error.strerror or error}.") from None
     return grasps_from_data(_decode(raw, path), os.path.basename(path))
+
+
+# ---------------------------------------------------------------------- writing
+
+
+def _compact(values: np.ndarray) -> float | list:
+    """One number where every entry is the same (the reader broadcasts it back), else the list."""
+    flat = np.ravel(values)
+    return float(flat[0]) if flat.size and np.all(flat == flat[0]) else np.asarray(values, dtype=float).tolist()
+
+
+def grasp_record(grasp: Grasp, name: str | None = None, **results: Any) -> dict[str, Any]:
+    """The JSON form of one grasp (batch shape ()): ``name`` (when given), points, normals, friction,
+    max_force, min_force, torque_scale, center (per-contact values as one number when all equal),
+    then the ``results`` (keys of :data:`RESULT_KEYS`, plain numbers, booleans or None).
+    :func:`grasps_from_data` reads it back to the same grasp (tangents are not written: the reader
+    rebuilds the default frames, which only the polyhedral pyramids' orientation depends on)."""
+    if not isinstance(grasp, Grasp) or grasp.batch_shape != ():
+        raise ValueError("grasp must be one ellipgrasp.Grasp (batch shape ()); index a batch first.")
+    unknown = [key for key in results if key not in RESULT_KEYS]
+    if unknown:
+        raise ValueError(f"result key {unknown[0]!r} is not one the reader accepts; expected some of "
+                         f"{', '.join(RESULT_KEYS)}.")
+    record: dict[str, Any] = {} if name is None else {"name": str(name)}
+    record.update(points=grasp.points.tolist(), normals=grasp.normals.tolist(), friction=_compact(grasp.friction),
+                  max_force=_compact(grasp.max_force), min_force=_compact(grasp.min_force),
+                  torque_scale=float(grasp.torque_scale), center=grasp.center.tolist())
+    for key, value in results.items():
+        record[key] = value if value is None or isinstance(value, bool) else float(value)
+    return record
+
+
+def grasps_document(records: list[dict[str, Any]], **context: Any) -> dict[str, Any]:
+    """``{**context, "grasps": records}``; ``context`` keys are those of :data:`PLAN_KEYS` (read and
+    ignored by the reader)."""
+    unknown = [key for key in context if key not in PLAN_KEYS]
+    if unknown:
+        raise ValueError(f"context key {unknown[0]!r} is not one the reader accepts; expected some of "
+                         f"{', '.join(PLAN_KEYS)}.")
+    return {**context, "grasps": list(records)}
+
+
+def write_grasps(path: str | os.PathLike, records: list[dict[str, Any]], **context: Any) -> None:
+    """Write :func:`grasps_document` as indented JSON to ``path`` (readable by :func:`read_grasps`)."""
+    with open(os.fspath(path), "w", encoding="utf-8") as handle:
+        json.dump(grasps_document(records, **context), handle, indent=2)
+        handle.write("\n")

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,7 @@ class Evaluation:
             return self.__dict__["extras"][name]
         raise AttributeError(f"{type(self).__name__} has no attribute or extra {name!r}.")
 
-    def __getitem__(self, index: Any) -> "Evaluation":
+    def __getitem__(self, index: Any) -> Evaluation:
         """Index the batch dimensions of every batch-shaped value."""
         batch = self.force_closure.shape
         if not batch:

@@ -15,14 +15,15 @@ inside one grasp, within a factor 1e250 of the grasp's largest; anything else is
 from __future__ import annotations
 
 import functools
-import math
 import inspect
-from typing import Any, Callable, Iterable
+import math
+from collections.abc import Callable, Iterable
+from typing import Any
 
 import numpy as np
 
-from ellipgrasp.result import Evaluation
 from ellipgrasp.grasp import Grasp
+from ellipgrasp.result import Evaluation
 
 #: Smallest and largest force magnitudes accepted (force units).
 FORCE_RANGE = (1e-300, 1e300)

@@ -12,9 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_choice
+from ellipgrasp.choices import SPACES
 from ellipgrasp.grasp import Grasp
-
-SPACES = ("wrench", "force")
 
 
 def skew(vectors: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Reading mesh files (trimesh) into checked :class:`MeshObject`\ s: formats, size limits, one-line errors."""
+r"""Reading mesh files (trimesh) into checked :class:`MeshObject`\ s: formats, size limits, one-line errors."""
 
 from __future__ import annotations
 

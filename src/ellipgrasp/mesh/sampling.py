@@ -21,7 +21,6 @@ from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh.objects import MeshObject
 
 
-
 def distinct_choices(rng: np.random.Generator, population: int, size: int, count: int) -> np.ndarray:
     """(count, size) int array, each row ``size`` distinct draws from range(population).
 

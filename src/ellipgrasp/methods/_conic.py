@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 
-
 #: Clarabel settings tried in turn when a solve ends without an answer (insufficient progress,
 #: numerical error, iteration limit): the defaults, then more iterations with tighter static
 #: regularisation, then without presolve and with iterative refinement relaxed tolerances.

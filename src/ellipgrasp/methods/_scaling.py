@@ -4,7 +4,7 @@ balances the contacts' ellipsoid centres, which the paper's fixed-size models ca
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_choice, require_int, require_seed
+from ellipgrasp.choices import NORMS
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.wrench import grasp_maps
 
-NORMS = ("linf", "l1")
 #: The SOCP's r (force units, relative to the largest max_force) above which a grasp is force closure.
 FC_TOLERANCE = 1e-6
 

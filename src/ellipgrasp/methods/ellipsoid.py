@@ -15,10 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_bool, require_choice
+from ellipgrasp.choices import CONFOCAL_ROOTS, KERNELS, SPACES, WEIGHTS
 from ellipgrasp.cones import EllipsoidCone, resolve_cone
 from ellipgrasp.grasp import Grasp
-from ellipgrasp.result import Evaluation
-from ellipgrasp.units import unit_free
 from ellipgrasp.methods import _kernels
 from ellipgrasp.methods._measures import eigen_terms
 from ellipgrasp.methods._scaling import search_scalings
@@ -27,14 +26,8 @@ from ellipgrasp.methods.compiled import PER_ROWS, compiled_arrays, kernel_inputs
 from ellipgrasp.methods.gws import CHUNK_ENTRIES, combinations, contact_terms, gws_ellipsoids, weighted_ellipsoids
 from ellipgrasp.methods.reference import reference_arrays, summarise
 from ellipgrasp.methods.support_refine import refine_on_cones, weakest_directions
-
-CONFOCAL_ROOTS = ("exact", "paper")
-
-
-KERNELS = ("auto", "numba", "numpy")
-
-
-WEIGHTS = ("uniform", "optimal")
+from ellipgrasp.result import Evaluation
+from ellipgrasp.units import unit_free
 
 
 def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", kernel: str = "auto") -> np.ndarray:
@@ -49,7 +42,7 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", k
     """
     if not isinstance(grasp, Grasp):
         raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
-    require_choice(space, "space", ("wrench", "force"))
+    require_choice(space, "space", SPACES)
     require_choice(kernel, "kernel", KERNELS)
     cone = resolve_cone(cone)
     flat_grasp = grasp.reshape(-1)
@@ -189,10 +182,12 @@ def evaluate_ellipsoid(
         grasps get their exact d_min; a rejected grasp gets the rejection margin
         ``-(e_j - m) / (2 |A_j c_j|)`` of its first failing combination j, a negative upper bound
         of its d_min (by convexity of e the distance to that ellipsoid is at least the margin).
-    kernel : ``"auto"`` (default: the compiled numba kernels wherever confocal is ``"exact"``), ``"numba"`` or ``"numpy"`` (the reference, by eigen-decomposition). Both give
-        the same verdicts and values to rounding.
+    kernel : ``"auto"`` (default: the compiled numba kernels wherever confocal is ``"exact"``),
+        ``"numba"`` or ``"numpy"`` (the reference, by eigen-decomposition). Both give the same
+        verdicts and values to rounding.
     weights : ``"uniform"`` (default: the paper's Eq. 13, beta_i = 1/m, level m) or ``"optimal"``
-        (beyond the paper, docs/method.md#optimal-weights: per combination the contact weights that maximise
+        (beyond the paper, docs/method.md#optimal-weights: per combination the contact weights that
+        maximise
         ``c^T (sum_i M_i / beta_i)^-1 c``, so that its verdict is exactly whether the origin lies in
         the Minkowski sum of that combination's ellipsoids; the measures are those of that
         ellipsoid at level 1, ``combination_e`` = m phi; numpy only).
@@ -218,7 +213,7 @@ def evaluate_ellipsoid(
     combination ``combination_e``, ``combination_d1``, ``combination_d2``,
     ``combination_distance`` (shape (..., J)) with ``combinations`` (J, m).
     """
-    require_choice(space, "space", ("wrench", "force"))
+    require_choice(space, "space", SPACES)
     require_choice(confocal, "confocal", CONFOCAL_ROOTS)
     require_choice(kernel, "kernel", KERNELS)
     require_choice(weights, "weights", WEIGHTS)

@@ -22,17 +22,24 @@ import numpy as np
 from scipy import sparse
 
 from ellipgrasp._validate import require_choice, require_int
+from ellipgrasp.choices import BOUNDS, NORMS, SPACES
 from ellipgrasp.grasp import Grasp
+from ellipgrasp.methods._conic import clarabel_solve
+from ellipgrasp.methods._support import (
+    FC_TOLERANCE,
+    MAX_STARTS,
+    contact_data,
+    search,
+    search_directions,
+    search_options,
+    support,
+    support_function,
+)
+from ellipgrasp.methods.polyhedral import checked_sides, evaluate_polyhedral
+from ellipgrasp.methods.socp_radius import exact_radius, radii
 from ellipgrasp.result import Evaluation
 from ellipgrasp.units import unit_free
 from ellipgrasp.wrench import min_force_wrench
-from ellipgrasp.methods._conic import clarabel_solve
-from ellipgrasp.methods._support import (FC_TOLERANCE, MAX_STARTS, NORMS, contact_data, search, search_directions, search_options, support,
-                                         support_function)
-from ellipgrasp.methods.polyhedral import checked_sides, evaluate_polyhedral
-from ellipgrasp.methods.socp_radius import exact_radius, radii
-
-BOUNDS = ("axes", "pyramid")
 
 
 def _solve(q, A, b, cones):
@@ -138,7 +145,7 @@ def evaluate_exact(
     ``direction`` (the minimising unit direction, (..., D)).
     """
     require_choice(norm, "norm", NORMS)
-    require_choice(space, "space", ("wrench", "force"))
+    require_choice(space, "space", SPACES)
     require_choice(bound, "bound", BOUNDS)
     samples, starts, rounds, seed = search_options(samples, starts, rounds, seed)
     polish = require_int(polish, "polish", 0, MAX_STARTS)

@@ -23,14 +23,13 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
 from ellipgrasp._validate import require_bool, require_choice, require_int
+from ellipgrasp.choices import NORMS, SPACES, TESTS
 from ellipgrasp.cones import pyramid_vertices
-from ellipgrasp.result import Evaluation
 from ellipgrasp.grasp import Grasp
+from ellipgrasp.result import Evaluation
 from ellipgrasp.units import unit_free
 from ellipgrasp.wrench import grasp_maps
 
-NORMS = ("linf", "l1")
-TESTS = ("hull", "lp")
 #: Interior margins below this share of the largest vertex norm count as zero.
 ZERO_TOLERANCE = 1e-9
 #: Most pyramid sides, and most hull input points per grasp (V^m for L-infinity, V m for L1).
@@ -138,11 +137,10 @@ def polytope_distance(groups: list[np.ndarray]) -> float | None:
     Variables [t, w (D), lambda (n)]: minimise t with ||w|| <= t, w = sum_q lambda_q v_q, lambda >= 0
     summing to 1 in each group.
     """
+    import clarabel
     from scipy import sparse
 
     from ellipgrasp.methods._conic import clarabel_solve
-
-    import clarabel
 
     D = groups[0].shape[1]
     points = np.concatenate(groups, axis=0)
@@ -234,7 +232,7 @@ def polyhedral_force_closure(grasp: Grasp, sides: int | None = None, norm: str =
     if not isinstance(grasp, Grasp):
         raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
     require_choice(norm, "norm", NORMS)
-    require_choice(space, "space", ("wrench", "force"))
+    require_choice(space, "space", SPACES)
     sides = checked_sides(grasp, sides, norm)
     vertices = wrench_vertices(grasp.reshape(-1), sides, space, require_bool(circumscribed, "circumscribed"))
     return _lp_verdicts(vertices, norm).reshape(grasp.batch_shape)
@@ -267,7 +265,7 @@ def evaluate_polyhedral(
     of hull input points per grasp).
     """
     require_choice(norm, "norm", NORMS)
-    require_choice(space, "space", ("wrench", "force"))
+    require_choice(space, "space", SPACES)
     require_choice(test, "test", TESTS)
     circumscribed = require_bool(circumscribed, "circumscribed")
     sides = checked_sides(grasp, sides, norm)

@@ -12,10 +12,12 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 from ellipgrasp._validate import require_choice
+from ellipgrasp.choices import NORMS, SPACES
 from ellipgrasp.grasp import Grasp
-from ellipgrasp.units import to_unit_free
 from ellipgrasp.methods._conic import clarabel_solve
-from ellipgrasp.methods._support import NORMS, contact_data
+from ellipgrasp.methods._support import contact_data
+from ellipgrasp.units import to_unit_free
+
 
 def _radius_rows(G, n, tangents, mu, fmax, fmin, norm):
     """The cross-polytope radius problem of one grasp as sparse rows (dicts variable -> coefficient).
@@ -139,7 +141,7 @@ def _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, sides=32):
 def exact_radius(grasp: Grasp, norm: str = "linf", space: str = "wrench") -> np.ndarray:
     """(...) float: the largest r with the cross-polytope of radius r inside the exact GWS (SOCP)."""
     require_choice(norm, "norm", NORMS)
-    require_choice(space, "space", ("wrench", "force"))
+    require_choice(space, "space", SPACES)
     unit_grasp, F = to_unit_free(grasp)  # computed in normalised units, reported in the user's (units.py)
     return radii(contact_data(unit_grasp, space), norm).reshape(grasp.batch_shape) * F
 

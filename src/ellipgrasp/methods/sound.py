@@ -55,18 +55,19 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_choice, require_int
+from ellipgrasp.choices import INNER, SPACES
 from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
-from ellipgrasp.result import Evaluation
 from ellipgrasp.grasp import Grasp
-from ellipgrasp.units import unit_free
-from ellipgrasp.wrench import grasp_maps, min_force_wrench, rank_deficient
-from ellipgrasp.methods._scaling import search_scalings
 from ellipgrasp.methods._measures import signed_distance
+from ellipgrasp.methods._scaling import search_scalings
 from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
 from ellipgrasp.methods.gws import contact_terms
+from ellipgrasp.result import Evaluation
+from ellipgrasp.units import unit_free
+from ellipgrasp.wrench import grasp_maps, min_force_wrench, rank_deficient
 
-INNER = ("all", "threshold", "sqrt", "certificate")
-#: The sound verdict's margin per contact, relative to R_W (module docstring, step 4; docs/references.md#step-5-rounding-margin).
+#: The sound verdict's margin per contact, relative to R_W (module docstring, step 4;
+#: docs/references.md#step-5-rounding-margin).
 ROUNDING_MARGIN = 1e-6
 
 
@@ -152,7 +153,7 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
     and ``threshold_scalings``, ``sqrt_scalings`` ((..., m), the t used), ``certificate_radius`` and
     ``certificate_scalings``.
     """
-    require_choice(space, "space", ("wrench", "force"))
+    require_choice(space, "space", SPACES)
     require_choice(inner, "inner", INNER)
     scaling_rounds = require_int(scaling_rounds, "scaling_rounds", 0, 1000)
     flat = grasp.reshape(-1)

@@ -2,14 +2,15 @@
 
 Every ellipsoid quality (d1, d2, d_min, the exact distance) is a distance to the boundary of an
 *approximate* GWS, whose shape relative to the true one changes from grasp to grasp; so it ranks
-grasps only roughly like the exact epsilon (docs/references.md#exact-epsilon: ``epsilon = min over unit u of h(u)``,
-h the support function of the true truncated cones). Finding that minimum is a non-convex search
-(``method="exact"`` spends milliseconds on it). The ellipsoids tell where to look: the direction
-in which the approximate GWS is weakest is the outward normal at the boundary point nearest the
-origin, one per combination (with a few fixed directions besides). Starting from the ``starts`` of those directions where the true h is
-lowest, a short local search on the sphere lowers h further. The value is h at a unit direction,
-so it is an upper bound of the exact epsilon and equals it when the search reaches the minimum;
-a direction with ``h(u) <= 0`` certifies that the origin is not interior to the true GWS.
+grasps only roughly like the exact epsilon (``epsilon = min over unit u of h(u)``, h the support
+function of the true truncated cones; docs/references.md#exact-epsilon). Finding that minimum is
+a non-convex search (``method="exact"`` spends milliseconds on it). The ellipsoids tell where to
+look: the direction in which the approximate GWS is weakest is the outward normal at the boundary
+point nearest the origin, one per combination (with a few fixed directions besides). Starting
+from the ``starts`` of those directions where the true h is lowest, a short local search on the
+sphere lowers h further. The value is h at a unit direction, so it is an upper bound of the exact
+epsilon and equals it when the search reaches the minimum; a direction with ``h(u) <= 0``
+certifies that the origin is not interior to the true GWS.
 """
 
 from __future__ import annotations
@@ -17,8 +18,15 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp.grasp import Grasp
-from ellipgrasp.methods._support import FC_TOLERANCE, contact_data, local_search, sample_directions, support, support_data
 from ellipgrasp.methods._measures import eigen_terms, nearest_point
+from ellipgrasp.methods._support import (
+    FC_TOLERANCE,
+    contact_data,
+    local_search,
+    sample_directions,
+    support,
+    support_data,
+)
 
 #: Defaults of the local search (measured on bunny grasps, see ``evaluate_ellipsoid(refine=True)``).
 STARTS = 4

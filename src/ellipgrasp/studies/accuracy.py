@@ -92,7 +92,8 @@ def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True
                     t0 = time.perf_counter()
                     fast = evaluate(grasps, method, **options)
                     seconds = (time.perf_counter() - t0) / grasps.size
-                    row = {"object": "bunny" if "bunny" in obj.name.lower() else obj.name, "contacts": fingers, "friction": friction, "model": name,
+                    row = {"object": "bunny" if "bunny" in obj.name.lower() else obj.name, "contacts": fingers,
+                           "friction": friction, "model": name,
                            "seconds_per_grasp": seconds, "exact_seconds_per_grasp": exact_time, **compare(fast, exact)}
                     rows.append(row)
                     for store, value in zip(scatter[name], (fast.quality, exact.quality, fast.force_closure,
@@ -100,7 +101,8 @@ def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True
                         store.append(np.asarray(value))
     figures = _figures(out, scatter)
     fits = {name: model_fit(name, 0.5) for name in ("single", "paper", "tight")}
-    results = {"model_fit": fits, "targets": targets(rows, scatter), "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
+    results = {"model_fit": fits, "targets": targets(rows, scatter),
+               "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
                "rows": rows, "headline": headline(rows), "elapsed_s": time.perf_counter() - start,
                "figures": figures}
     with open(os.path.join(out, "results.json"), "w") as handle:

@@ -12,9 +12,9 @@ import time
 import numpy as np
 
 from ellipgrasp.evaluation import evaluate
-from ellipgrasp.studies.machine import machine_info
 from ellipgrasp.mesh import SHAPES, MeshObject, facet_grasps, mesh_object
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
+from ellipgrasp.studies.machine import machine_info
 from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
 from ellipgrasp.studies.progress import Progress
 from ellipgrasp.studies.tables import text_table
@@ -76,6 +76,19 @@ print(count, closed, seconds, peak)
 """
 
 
+def _polyhedral_seconds(grasps, fingers: int, count: int, show: bool) -> float:
+    """Mean seconds of the polyhedral baseline on the first ``count`` grasps, one at a time."""
+    times = []
+    with Progress(f"polyhedral, {fingers} contacts", count, show) as bar:
+        for i in range(count):
+            one = grasps[i]
+            start = time.perf_counter()
+            evaluate(one, "polyhedral", sides=SPATIAL_SIDES)
+            times.append(time.perf_counter() - start)
+            bar.update()
+    return float(np.mean(times))
+
+
 def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
     """Measure everything ``ellipgrasp bench`` reports; returns the figures as a dict."""
     sizes = QUICK if quick else FULL
@@ -103,17 +116,8 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
         part = grasps[: max(1, count // 20)]
         results["full_values_grasps_per_second"][key] = _rate(lambda: evaluate(part), part.size, repeats=1)
         results["force_closure_share"][key] = float(evaluate(grasps, early_rejection=True).force_closure.mean())
-        n_poly = sizes["polyhedral"][fingers]
-        if n_poly:
-            times = []
-            with Progress(f"polyhedral, {fingers} contacts", n_poly, show) as bar:
-                for i in range(n_poly):
-                    one = grasps[i]
-                    start = time.perf_counter()
-                    evaluate(one, "polyhedral", sides=SPATIAL_SIDES)
-                    times.append(time.perf_counter() - start)
-                    bar.update()
-            poly = float(np.mean(times))
+        if sizes["polyhedral"][fingers]:
+            poly = _polyhedral_seconds(grasps, fingers, sizes["polyhedral"][fingers], show)
             results["polyhedral_seconds_per_grasp"][key] = poly
             results["speedup_vs_polyhedral"][key] = poly * results["grasps_per_second"][key]
     one = _grasps(obj, 4, 1, seed + 99)[0]
@@ -124,9 +128,10 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
     results["single_grasp_verdict_us"] = median_seconds(lambda: ellipsoid_force_closure(one), repeats=2001, warmup=50) * 1e6
     if show:
         print("start-up and streaming (subprocesses) ...", file=sys.stderr)
-    example = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "examples", "grasps.json")
-    cli = "from ellipgrasp.cli import main; main(['evaluate', %r])" % example if os.path.isfile(example) else \
-        "from ellipgrasp.cli import main; main(['evaluate', '--help'])"
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    example = os.path.join(root, "examples", "grasps.json")
+    cli = (f"from ellipgrasp.cli import main; main(['evaluate', {example!r}])" if os.path.isfile(example) else
+           "from ellipgrasp.cli import main; main(['evaluate', '--help'])")
     _subprocess_seconds(cli)  # first run: fills the kernel cache if needed
     results["cli_second_run_s"] = _subprocess_seconds(cli)
     results["import_s"] = min(_subprocess_seconds("import ellipgrasp") for _ in range(3))
@@ -148,7 +153,8 @@ def format_bench(results: dict) -> str:
         poly = results["polyhedral_seconds_per_grasp"].get(key)
         speed = results["speedup_vs_polyhedral"].get(key)
         rows.append([key, f"{results['grasps_per_second'][key]:,.0f}", f"{results['fc_only_grasps_per_second'][key]:,.0f}",
-                     f"{results['full_values_grasps_per_second'][key]:,.0f}", f"{100 * results['force_closure_share'][key]:.1f} %",
+                     f"{results['full_values_grasps_per_second'][key]:,.0f}",
+                     f"{100 * results['force_closure_share'][key]:.1f} %",
                      format_seconds(poly) if poly else "-", f"{speed:,.0f}" if speed else "-"])
     w = results["workload"]
     m = results["machine"]

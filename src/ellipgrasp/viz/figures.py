@@ -5,15 +5,15 @@ Figures are built on ``matplotlib.figure.Figure`` directly, so no display or pyp
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from ellipgrasp.viz.ellipsoid_sets import boundary_points, interior_point, ray_exit
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods.ellipsoid import gws_ellipsoids
 from ellipgrasp.methods.polyhedral import gws_points, wrench_vertices
+from ellipgrasp.viz.ellipsoid_sets import boundary_points, interior_point, ray_exit
 
 
 def _figure(width: float, height: float):
@@ -196,7 +196,7 @@ def _equal_limits(ax, points: np.ndarray) -> None:
 
 
 def grasp_figure(scene):
-    """Static picture of a :class:`~ellipgrasp.scene.GraspScene` (from :func:`ellipgrasp.scene.grasp_scene`):
+    """Static picture of a :class:`~ellipgrasp.viz.scene.GraspScene` (from :func:`ellipgrasp.viz.scene.grasp_scene`):
     the object with contacts, friction cones (blue) and cone-model ellipsoids (red), and the GWS
     projections into force and torque space (polyhedral translucent blue, ellipsoid red)."""
     fig = _figure(15.0, 5.4)

@@ -2,7 +2,7 @@
 
 Three scenes side by side: the object with its contacts, friction cones and cone-model ellipsoids;
 the GWS projected into force space; and into torque space (polyhedral GWS translucent blue, the
-ellipsoid common set red, the origin black). See :mod:`ellipgrasp.scene` for the geometry.
+ellipsoid common set red, the origin black). See :mod:`ellipgrasp.viz.scene` for the geometry.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def _mesh_trace(go, surface, color: str, opacity: float, name: str, legend: bool
 
 
 def scene_figure(scene: GraspScene):
-    """A plotly Figure of a :class:`~ellipgrasp.scene.GraspScene`."""
+    """A plotly Figure of a :class:`~ellipgrasp.viz.scene.GraspScene`."""
     go, make_subplots = _plotly()
     fig = make_subplots(rows=1, cols=3, specs=[[{"type": "scene"}] * 3],
                         subplot_titles=("object, contacts, friction cones, ellipsoids", "GWS in force space [N]",

@@ -20,11 +20,11 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from ellipgrasp.cones import contact_ellipsoids, resolve_cone
-from ellipgrasp.viz.ellipsoid_sets import boundary_points
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh import MeshObject
 from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid, gws_ellipsoids
 from ellipgrasp.methods.polyhedral import gws_points, wrench_vertices
+from ellipgrasp.viz.ellipsoid_sets import boundary_points
 
 Surface = tuple  # (vertices (V, 3), faces (F, 3))
 

@@ -6,8 +6,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ellipgrasp.methods._kernels.linalg import (FLAT_PIVOT, back, cholesky, dot, forward, tri_factor, tri_quad, tri_solve,
-                                                tridiagonal)
+from ellipgrasp.methods._kernels.linalg import (
+    FLAT_PIVOT,
+    back,
+    cholesky,
+    dot,
+    forward,
+    tri_factor,
+    tri_quad,
+    tri_solve,
+    tridiagonal,
+)
 from ellipgrasp.methods._kernels.roots import confocal, distance, line
 
 
@@ -114,7 +123,7 @@ def grasp_summary(centers, shapes, combos, level, floor, b, res, verdict_only, w
     spatial call site's literal 6 unrolls.
     """
     Sj, Lj, cj, hj, zj, ej, hnj, lbj = w.Sj, w.Lj, w.cj, w.hj, w.zj, w.ej, w.hnj, w.lbj
-    W, ta, tb, ct, ip, lr, y, q, u, Linv = w.W, w.ta, w.tb, w.ct, w.ip, w.lr, w.y, w.q, w.u, w.Linv
+    y, Linv = w.y, w.Linv
     J = combos.shape[0]
     best = np.inf
     for j in range(J):
@@ -148,43 +157,60 @@ def grasp_summary(centers, shapes, combos, level, floor, b, res, verdict_only, w
         forward(L, h, z, D)
         a = dot(z, z, D) / (hn * hn)
         best = min(best, (np.sqrt(hn * hn + a * (level - e)) - hn) / a)
-        # T = trace(A) = |L^-1|_F^2
-        T = 0.0
-        for col in range(D):
-            for r in range(col, D):
-                t = 1.0 if r == col else 0.0
-                for k in range(col, r):
-                    t -= L[r, k] * Linv[k, col]
-                Linv[r, col] = t * L[r, r]
-                T += Linv[r, col] * Linv[r, col]
+        T = _trace_of_inverse(L, Linv, D)
         ej[j] = e
         hnj[j] = hn
         lbj[j] = (np.sqrt(hn * hn + T * (level - e)) - hn) / T
     if not verdict_only and best >= floor:
-        for j in range(J):
-            if lbj[j] >= best:
-                continue
-            # d2 on the tridiagonal form (h and A c recomputed there; e and the verdict as above)
-            tridiagonal(Sj[j], cj[j], D, W, ta, tb, ct, q)
-            ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]
-            if not tri_factor(ta, tb, D, 0.0, 0.0, ip0, lr0):
-                res[2, b] = 1.0
-                return
-            e = tri_solve(ip0, lr0, ct, y, zj[j], D)
-            h = zj[j]
-            hn = np.sqrt(dot(h, h, D))
-            f2 = tri_quad(ip0, lr0, h, y, D)
-            if not confocal(ta, tb, ct, D, level, e, True, h, f2, ips, lrs, y, u):
-                res[2, b] = 1.0
-                return
-            un = np.sqrt(dot(u, u, D))
-            for i in range(D):
-                u[i] /= un
-            d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
-            if not np.isfinite(d2):
-                res[2, b] = 1.0
-                return
-            best = min(best, d2)
+        best = _pruned_d2(J, level, best, w, D)
+        if best == -np.inf:  # a combination left to the reference
+            res[2, b] = 1.0
+            return
     res[0, b] = 1.0
     res[1, b] = best
     res[2, b] = 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _trace_of_inverse(L, Linv, D):
+    """trace(A) = |L^-1|_F^2 for the Cholesky factor L of A^-1 (reciprocal diagonal); Linv is scratch."""
+    T = 0.0
+    for col in range(D):
+        for r in range(col, D):
+            t = 1.0 if r == col else 0.0
+            for k in range(col, r):
+                t -= L[r, k] * Linv[k, col]
+            Linv[r, col] = t * L[r, r]
+            T += Linv[r, col] * Linv[r, col]
+    return T
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _pruned_d2(J, level, best, w, D):
+    """The smallest of ``best`` and the d2 of every combination whose distance bound (w.lbj) is
+    below the smallest value so far, from the kept factors (w.Sj, w.cj); -inf where a combination
+    must go to the reference."""
+    Sj, cj, zj, lbj = w.Sj, w.cj, w.zj, w.lbj
+    W, ta, tb, ct, ip, lr, y, q, u = w.W, w.ta, w.tb, w.ct, w.ip, w.lr, w.y, w.q, w.u
+    for j in range(J):
+        if lbj[j] >= best:
+            continue
+        # d2 on the tridiagonal form (h and A c recomputed there; e and the verdict as above)
+        tridiagonal(Sj[j], cj[j], D, W, ta, tb, ct, q)
+        ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]
+        if not tri_factor(ta, tb, D, 0.0, 0.0, ip0, lr0):
+            return -np.inf
+        e = tri_solve(ip0, lr0, ct, y, zj[j], D)
+        h = zj[j]
+        hn = np.sqrt(dot(h, h, D))
+        f2 = tri_quad(ip0, lr0, h, y, D)
+        if not confocal(ta, tb, ct, D, level, e, True, h, f2, ips, lrs, y, u):
+            return -np.inf
+        un = np.sqrt(dot(u, u, D))
+        for i in range(D):
+            u[i] /= un
+        d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
+        if not np.isfinite(d2):
+            return -np.inf
+        best = min(best, d2)
+    return best

@@ -30,7 +30,7 @@ Scratch = namedtuple("Scratch", ["centers", "shapes", "GG", "gn", "pv", "S", "L"
                                  "Linv"])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def new_scratch(J, m, k, D):
     """Work arrays for grasps with m contacts, k ellipsoids each, J combinations, wrench dimension D."""
     # ip, lr: two factorisations' scratch (the unshifted one, then the shifted ones of the roots)
@@ -41,31 +41,6 @@ def new_scratch(J, m, k, D):
                    np.empty((J, D)), np.empty((J, D)), np.empty(J), np.empty(J), np.empty(J), np.zeros((D, D)))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _quick_rejection(x, combos, level, mode, b, res, w):
-    """The paper's quick rejection, spatial: the first combination (every contact's first ellipsoid)
-    needs only the first ellipsoids' terms. True when grasp b is decided (rejected or flagged)."""
-    S, L, c, y, h = w.S, w.L, w.c, w.y, w.h
-    spatial_terms(x, b, w, 0, 1)
-    assemble(w.centers, w.shapes, combos, 0, S, c, 6)
-    if not cholesky(S, L, 6, 0.0, FLAT_PIVOT):
-        res[2, b] = 1.0
-        return True
-    forward(L, c, y, 6)
-    e = dot(y, y, 6)
-    if e < level:
-        return False
-    res[0, b] = 0.0
-    res[2, b] = 0.0
-    if mode == SUMMARY:
-        back(L, y, h, 6)
-        hn = np.sqrt(dot(h, h, 6))
-        if hn == 0.0:
-            res[2, b] = 1.0
-        res[1, b] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
-    return True
-
-
 @njit(cache=True, error_model="numpy")
 def _range(start, stop, x, combos, level, floor, mode, res, per):
     """Grasps start..stop-1: per-contact terms from the raw contacts (spatial) or given. Returns the
@@ -73,9 +48,28 @@ def _range(start, stop, x, combos, level, floor, mode, res, per):
     J, m = combos.shape
     D = 6 if x.spatial else x.centers.shape[3]
     w = new_scratch(J, m, x.k, D)
+    S, L, c, y, h = w.S, w.L, w.c, w.y, w.h
     for b in range(start, stop):
         if x.spatial and mode != FULL:
-            if _quick_rejection(x, combos, level, mode, b, res, w):
+            # the paper's quick rejection: the first combination (every contact's first ellipsoid)
+            # needs only the first ellipsoids' terms (kept in this loop: as an inlined helper it
+            # cost a third more time on mostly rejected batches)
+            spatial_terms(x, b, w, 0, 1)
+            assemble(w.centers, w.shapes, combos, 0, S, c, 6)
+            if not cholesky(S, L, 6, 0.0, FLAT_PIVOT):
+                res[2, b] = 1.0
+                continue
+            forward(L, c, y, 6)
+            e = dot(y, y, 6)
+            if e >= level:
+                res[0, b] = 0.0
+                res[2, b] = 0.0
+                if mode == SUMMARY:
+                    back(L, y, h, 6)
+                    hn = np.sqrt(dot(h, h, 6))
+                    if hn == 0.0:
+                        res[2, b] = 1.0
+                    res[1, b] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
                 continue
             spatial_terms(x, b, w, 1, x.k)
             C, M = w.centers, w.shapes

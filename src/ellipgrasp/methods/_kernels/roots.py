@@ -19,7 +19,11 @@ POLE_GAP = 1e-10
 @njit(cache=True, inline="always", error_model="numpy")
 def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
     """Exact distance from the origin to the boundary (unsigned), on the tridiagonal form; -1.0 when it
-    did not settle. Needs e, hh = |A c|^2 and f2 = c^T A^3 c (F, F' and F'' at t = 0)."""
+    did not settle. Needs e, hh = |A c|^2 and f2 = c^T A^3 c (F, F' and F'' at t = 0).
+
+    Length: one safeguarded iteration whose state (t, its bracket, F and its derivatives, the last
+    step) changes together at every step; split up, each part would pass all of it back and forth.
+    """
     scale = 0.0
     for i in range(D):
         scale += a[i]

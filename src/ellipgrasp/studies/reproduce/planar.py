@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp.evaluation import evaluate
-from ellipgrasp.studies.paper import PLANAR_FRICTION, PLANAR_MAX_FORCE, PLANAR_MIN_FORCE, planar_study_grasp, switching_angle
+from ellipgrasp.studies.paper import (
+    PLANAR_FRICTION,
+    PLANAR_MAX_FORCE,
+    PLANAR_MIN_FORCE,
+    planar_study_grasp,
+    switching_angle,
+)
 
 
 def planar_study(step_deg: float = 1.0, tolerance_deg: float = 0.01) -> dict:

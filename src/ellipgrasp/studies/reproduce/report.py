@@ -6,17 +6,17 @@ import json
 import os
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import numpy as np
 
-from ellipgrasp.studies.machine import machine_info
 from ellipgrasp.mesh import bunny_object
+from ellipgrasp.studies.machine import machine_info
 from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES, planar_study_grasp
-from ellipgrasp.studies.tables import markdown_table
-from ellipgrasp.studies.timing import format_seconds
 from ellipgrasp.studies.reproduce.planar import planar_study
 from ellipgrasp.studies.reproduce.spatial import PAPER, agreement_and_correlation, time_table
+from ellipgrasp.studies.tables import markdown_table
+from ellipgrasp.studies.timing import format_seconds
 
 FULL = {"table_grasps": 30, "agreement_grasps": 1000, "hull_grasps": None, "zero_checks": 10, "step_deg": 1.0}
 QUICK = {"table_grasps": 4, "agreement_grasps": 150, "hull_grasps": 12, "zero_checks": 3, "step_deg": 5.0}
@@ -73,9 +73,14 @@ def _pct(x: float) -> str:
 
 
 def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
-    planar, table, spatial = results["planar"], results["table1"], results["spatial"]
-    machine, settings = results["machine"], results["settings"]
-    sw = planar["switching_angle_deg"]
+    """The report: headline, the 2-D study, the 3-D study, where we differ, settings."""
+    lines = _headline(results, command) + _planar_section(results, figures) + _spatial_section(results, figures)
+    lines += _differences() + _settings_section(results, command)
+    return "\n".join(lines)
+
+
+def _table1_rows(table: dict) -> list[list]:
+    """Table I's rows: times per grasp of both methods and their ratio, this run and the paper's."""
     rows1 = []
     for m in ("3", "4"):
         r = table["rows"][m]
@@ -87,11 +92,16 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
         rows1.append([f"{m} contacts, ratio polyhedral / ellipsoid", f"{r['ratio']:.0f}",
                       f"{PAPER['polyhedral_seconds'][m] / PAPER['ellipsoid_seconds'][m]:.0f}"])
     qr = table["quick_rejection_seconds"]
-    rows1.append([f"quick rejection (origin clearly outside: {table['quick_rejection_rule']}, 4 contacts)", format_seconds(qr) if qr else "-",
+    rows1.append([f"quick rejection (origin clearly outside: {table['quick_rejection_rule']}, 4 contacts)",
+                  format_seconds(qr) if qr else "-",
                   format_seconds(PAPER["quick_rejection_seconds"])])
-    conf = spatial["confusion"]
-    corr = spatial["correlation_both_fc"]
-    lines = [
+    return rows1
+
+
+def _headline(results: dict, command: str) -> list[str]:
+    settings, table, spatial = results["settings"], results["table1"], results["spatial"]
+    sw, corr = results["planar"]["switching_angle_deg"], spatial["correlation_both_fc"]
+    return [
         "# Reproduction of the paper's section IV",
         "",
         f"Generated {results['generated']} by `{command}` in {results['elapsed_s']:.0f} s"
@@ -110,6 +120,13 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
             ["quality correlation", f"{corr:.3f}" if corr is not None else "-", "0.96"],
         ]),
         "",
+    ]
+
+
+def _planar_section(results: dict, figures: dict[str, str]) -> list[str]:
+    planar = results["planar"]
+    sw = planar["switching_angle_deg"]
+    lines = [
         "## 2-D study (Figs. 7-8)",
         "",
         "Two fingers on a circle, force-only wrench space, friction 1/sqrt 3, maximum normal force 5 sqrt 3 N; "
@@ -128,8 +145,9 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
     sweep_rows = []
     for i in range(0, len(a), step):
         e, p = planar["sweep"]["ellipsoid"], planar["sweep"]["polyhedral"]
-        sweep_rows.append([f"{a[i]:g}", e["force_closure"][i], f"{e['quality'][i]:.3f}", p["force_closure"][i], f"{p['quality'][i]:.3f}"])
-    lines += [
+        sweep_rows.append([f"{a[i]:g}", e["force_closure"][i], f"{e['quality'][i]:.3f}", p["force_closure"][i],
+                           f"{p['quality'][i]:.3f}"])
+    return lines + [
         markdown_table(["alpha [deg]", "ellipsoid FC", "d_min [N]", "polyhedral FC", "epsilon [N]"], sweep_rows),
         "",
         f"![Fig. 8: GWS for several alpha]({figures['fig8_gws']})",
@@ -138,6 +156,14 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
         "",
         f"![Fig. 4: the four GWS ellipses and their common set]({figures['fig4']})",
         "",
+    ]
+
+
+def _spatial_section(results: dict, figures: dict[str, str]) -> list[str]:
+    table, spatial, settings = results["table1"], results["spatial"], results["settings"]
+    conf = spatial["confusion"]
+    rows1 = _table1_rows(table)
+    lines = [
         "## 3-D study on the Stanford bunny (Table I, Figs. 10-11)",
         "",
         f"Object: {results['bunny']['name']}, {results['bunny']['faces']} faces, watertight "
@@ -167,6 +193,25 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
         f"against a median d_min of {spatial['agreeing_fc_median_d_min']:.3f} on grasps both call force closure."
         if spatial["disagreeing_median_abs_d_min"] is not None and spatial["agreeing_fc_median_d_min"] is not None else "",
         "",
+    ]
+    lines += _correlation_lines(spatial, figures)
+    if "fig10" in figures:
+        lines += [
+            "### Fig. 10: one grasp's GWS",
+            "",
+            f"Grasp {spatial['fig10_grasp']} of the agreement set (both methods force closure, the largest "
+            "epsilon). The polyhedral GWS is projected exactly (hull of the projected vertex sums); the ellipsoid "
+            "common set by the hull of its projected boundary points along 40,000 random rays.",
+            "",
+            f"![Fig. 10: GWS in force and torque space]({figures['fig10']})",
+            "",
+        ]
+    return lines
+
+
+def _correlation_lines(spatial: dict, figures: dict[str, str]) -> list[str]:
+    corr = spatial["correlation_both_fc"]
+    return [
         "### Quality correlation (Fig. 11)",
         "",
         "With a zero minimum force the polyhedral GWS always contains the zero wrench, so every grasp the LP calls "
@@ -184,21 +229,14 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
         f"![Fig. 11: quality scatter]({figures['fig11']})",
         "",
     ]
-    if "fig10" in figures:
-        lines += [
-            "### Fig. 10: one grasp's GWS",
-            "",
-            f"Grasp {spatial['fig10_grasp']} of the agreement set (both methods force closure, the largest "
-            "epsilon). The polyhedral GWS is projected exactly (hull of the projected vertex sums); the ellipsoid "
-            "common set by the hull of its projected boundary points along 40,000 random rays.",
-            "",
-            f"![Fig. 10: GWS in force and torque space]({figures['fig10']})",
-            "",
-        ]
-    lines += [
+
+
+def _differences() -> list[str]:
+    return [
         "## Where we differ from the paper",
         "",
-        "- **Torque scale.** The paper does not give gamma. We use the project's rule (../conventions.md#reference-point-and-torque-scale), 1 / (largest distance from the "
+        "- **Torque scale.** The paper does not give gamma. We use the project's rule "
+        "([conventions](../conventions.md#reference-point-and-torque-scale)), 1 / (largest distance from the "
         "centre of mass to a vertex), which also makes the result independent of the bunny's scale (unstated in the "
         "paper; pybullet's bunny is about 2 units tall).",
         "- **Polyhedral cone.** The paper's 6-sided cone has no stated orientation or apex. Ours is inscribed in the "
@@ -221,6 +259,12 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
         "- **The 2-D study's figure.** The paper's Fig. 8 plots are not described numerically; we show the GWS for "
         "several alpha and the quality curves. Both methods switch at 120 deg as the paper says.",
         "",
+    ]
+
+
+def _settings_section(results: dict, command: str) -> list[str]:
+    settings, machine = results["settings"], results["machine"]
+    return [
         "## Settings and machine",
         "",
         "```",
@@ -230,7 +274,6 @@ def _markdown(results: dict, figures: dict[str, str], command: str) -> str:
         f"Reproduce with `{command}`.",
         "",
     ]
-    return "\n".join(lines)
 
 
 def run_reproduction(out: str, quick: bool = False, seed: int = 0, show: bool = True) -> dict:
@@ -252,7 +295,7 @@ def run_reproduction(out: str, quick: bool = False, seed: int = 0, show: bool = 
     spatial.pop("_batch")
     command = "ellipgrasp reproduce --out " + out + (" --quick" if quick else "") + (f" --seed {seed}" if seed else "")
     results = {
-        "generated": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "generated": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "settings": {
             "quick": quick,
             "seed": seed,
