@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test fuzz install browser clean
+.PHONY: demo test lint docs fuzz install browser clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,8 +23,19 @@ browser:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) || \
 	  echo "make: chromium not installed (needs apt-get as root); the browser test will be skipped"; }
 
-test: $(BIN)/.installed browser
+# Lint (ruff), types (mypy), then the suite (which checks the import layering and builds the API reference).
+lint: $(BIN)/.installed
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/mypy
+
+test: $(BIN)/.installed browser lint
 	$(BIN)/python -m pytest -q
+
+# The API reference from the docstrings (pdoc), the modules listed in docs/api_modules.txt.
+docs: $(BIN)/.installed
+	$(BIN)/pdoc --docformat numpy -o docs/api $$(cat docs/api_modules.txt)
+	@echo "make: wrote docs/api/index.html"
+
 
 # The long property-test run (over 100,000 examples; about half an hour on 2 cores) and the CLI fuzz
 # of malformed grasp files and meshes; both print their counts per outcome.
@@ -33,4 +44,4 @@ fuzz: $(BIN)/.installed
 	$(BIN)/python benchmarks/fuzz_cli.py --examples 2000 --meshes 300 --seed 0
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache docs/api

@@ -23,6 +23,7 @@ def test_compare_counts_by_hand():
     assert out["both_fc"] == 2 and out["pearson"] is None  # fewer than 3 pairs
 
 
+@pytest.mark.slow
 def test_quick_study_writes_report(tmp_path, capsys):
     out = tmp_path / "acc"
     assert main(["accuracy", "--quick", "--out", str(out), "--no-progress"]) == 0

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from ellipgrasp import evaluate, evaluate_stream
 from ellipgrasp.cli import main
@@ -10,6 +11,7 @@ from ellipgrasp.mesh import distinct_choices
 from ellipgrasp.testing import random_grasps
 
 
+@pytest.mark.slow
 def test_bench_quick_json_has_every_figure(capsys):
     """The JSON object has the documented keys, keyed by contact count, with positive values."""
     assert main(["bench", "--quick", "--json"]) == 0

@@ -75,6 +75,7 @@ def test_defaults_fill_missing_keys():
     assert grasps[0][1].friction[0] == 0.7 and grasps[0][1].max_force[0] == 3.0
 
 
+@pytest.mark.slow
 def test_module_entry_and_demo_run():
     """python -m ellipgrasp demo prints both methods and the speed ratio."""
     result = subprocess.run([sys.executable, "-m", "ellipgrasp", "demo"], capture_output=True, text=True, timeout=300)

@@ -102,3 +102,21 @@ def test_registries_are_the_one_source_of_option_values():
     assert tuple(option("evaluate", "--norm").choices) == choices.NORMS
     assert tuple(option("evaluate", "--test").choices) == choices.TESTS
     assert tuple(option("evaluate", "--confocal").choices) == choices.CONFOCAL_ROOTS
+
+
+def test_every_module_is_in_a_layer():
+    """The contracts only check what they name: every top-level module and package of ellipgrasp,
+    and every module of ellipgrasp.methods, is in a layer of pyproject.toml."""
+    import tomllib
+
+    contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    named = set()
+    for contract in contracts:
+        for layer in contract.get("layers", []):
+            prefix = contract["containers"][0] + "." if "containers" in contract else ""
+            named |= {prefix + name.strip() for name in layer.split("|")}
+    top = {f"ellipgrasp.{p.stem if p.is_file() else p.name}" for p in SOURCE.iterdir()
+           if (p.suffix == ".py" and p.stem not in ("__init__", "__main__")) or (p / "__init__.py").is_file()}
+    methods = {f"ellipgrasp.methods.{p.stem if p.is_file() else p.name}" for p in (SOURCE / "methods").iterdir()
+               if (p.suffix == ".py" and p.stem != "__init__") or (p / "__init__.py").is_file()}
+    assert top - named == set() and methods - named == set()

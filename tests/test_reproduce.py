@@ -7,6 +7,7 @@ import pytest
 from ellipgrasp.cli import main
 
 pytest.importorskip("pybullet_data", reason="the paper extra (pybullet) provides the Stanford bunny")
+pytestmark = pytest.mark.slow  # a study smoke test: runs in make test
 
 
 @pytest.fixture(scope="module")

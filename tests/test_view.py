@@ -68,6 +68,7 @@ def _chromium():
 
 @pytest.mark.skipif(_chromium() is None, reason="no chromium on this machine: `make test` installs Debian's "
                     "chromium package when it runs as root with apt-get; elsewhere install it to run this test")
+@pytest.mark.slow
 def test_page_renders_in_headless_chromium(tmp_path):
     pytest.importorskip("plotly")
     obj = resolve_object("box")

@@ -70,7 +70,7 @@ def _object_to_float(array: np.ndarray, name: str) -> np.ndarray:
             out[index] = float(item)
         except OverflowError:
             raise ValueError(f"{name} must hold numbers that float64 can represent (|x| < 1.8e308); "
-                             f"got an integer with {len(str(abs(int(item))))} digits.") from None
+                             f"got an integer with {len(str(abs(item)))} digits.") from None
     return out
 
 

@@ -142,7 +142,7 @@ def resolve_cone(cone: Any) -> EllipsoidCone:
             raise ValueError(f"cone must be a non-empty list of (offset, tangential, normal) triples; got shape {array.shape}.")
         if len(array) > MAX_CUSTOM_ELLIPSOIDS:
             raise ValueError(f"cone must list at most {MAX_CUSTOM_ELLIPSOIDS} ellipsoids; got {len(array)}.")
-        return EllipsoidCone("custom", tuple(tuple(float(x) for x in row) for row in array))
+        return EllipsoidCone("custom", tuple((float(o), float(a), float(c)) for o, a, c in array))
     raise ValueError(f"{_CONE_EXPECTED} {type(cone).__name__}.")
 
 

@@ -11,6 +11,7 @@ import inspect
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from ellipgrasp.choices import Method
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
 from ellipgrasp.methods.exact import evaluate_exact
@@ -48,7 +49,7 @@ def _option_names(method: str) -> frozenset[str]:
     return frozenset(name for name, _ in _signature_defaults(method))
 
 
-def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluation:
+def evaluate(grasp: Grasp, method: Method = "ellipsoid", **options: Any) -> Evaluation:
     """Judge grasps: force closure and quality by the chosen method.
 
     Parameters
@@ -82,7 +83,7 @@ def evaluate(grasp: Grasp, method: str = "ellipsoid", **options: Any) -> Evaluat
     return METHODS[method](grasp, **options)
 
 
-def evaluate_stream(grasps: Iterable[Grasp], method: str = "ellipsoid", **options: Any) -> Iterator[Evaluation]:
+def evaluate_stream(grasps: Iterable[Grasp], method: Method = "ellipsoid", **options: Any) -> Iterator[Evaluation]:
     """Evaluate an iterable of grasp batches one at a time (for data sets larger than memory).
 
     Each item of ``grasps`` is a Grasp (a chunk of the data set); one Evaluation is yielded per

@@ -37,8 +37,8 @@ def power_of_two(values: np.ndarray) -> np.ndarray:
     """The power of two nearest each positive value (1 where the value is 0); same shape."""
     values = np.asarray(values, dtype=np.float64)
     if values.ndim == 0:  # one grasp: math.frexp is the cheap path
-        mantissa, exponent = math.frexp(float(values) if values > 0.0 else 1.0)
-        return np.asarray(math.ldexp(1.0, exponent - (mantissa < math.sqrt(0.5))))
+        one_mantissa, one_exponent = math.frexp(float(values) if values > 0.0 else 1.0)
+        return np.asarray(math.ldexp(1.0, one_exponent - (one_mantissa < math.sqrt(0.5))))
     mantissa, exponent = np.frexp(np.where(values > 0.0, values, 1.0))
     return np.ldexp(1.0, exponent - (mantissa < np.sqrt(0.5)).astype(np.int64))
 
@@ -66,7 +66,7 @@ def _check_force_range(grasp: Grasp, largest: np.ndarray) -> None:
 def _row_max(values: np.ndarray, axes: int) -> np.ndarray:
     """Maximum over the last ``axes`` axes; column by column where they are short (numpy's reduction
     over a short last axis costs about 35 ns a row, the column loop a few)."""
-    rows = values.reshape(values.shape[:values.ndim - axes] + (-1,))
+    rows: np.ndarray = values.reshape(values.shape[:values.ndim - axes] + (-1,))
     if rows.shape[-1] > 32 or rows.shape[-1] == 0:
         return np.max(rows, axis=-1)
     out = rows[..., 0].copy()
@@ -152,8 +152,8 @@ def unit_free(force_extras: Iterable[str] = (), scale_options: Callable[[dict, f
             given = options
             batch_wide = scale_options is not None and scale_options(options, 1.0) is not None
             unit_grasp, F = to_unit_free(grasp, batch_wide)
-            if batch_wide:
-                options = scale_options(options, float(F.reshape(-1)[0]) if F.size else 1.0)
+            if batch_wide and scale_options is not None:
+                options = scale_options(options, float(F.reshape(-1)[0]) if F.size else 1.0) or options
             result = method(unit_grasp, **options)
             recorded = dict(result.options)
             for key in given:  # options in force units are reported as given

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_choice
-from ellipgrasp.choices import SPACES
+from ellipgrasp.choices import SPACES, Space
 from ellipgrasp.grasp import Grasp
 
 
@@ -26,7 +26,7 @@ def skew(vectors: np.ndarray) -> np.ndarray:
     )
 
 
-def wrench_dimension(dim: int, space: str) -> int:
+def wrench_dimension(dim: int, space: Space) -> int:
     """D, the dimension of the wrench space for contacts in R^dim."""
     require_choice(space, "space", SPACES)
     if space == "force":
@@ -34,7 +34,7 @@ def wrench_dimension(dim: int, space: str) -> int:
     return 6 if dim == 3 else 3
 
 
-def grasp_maps(grasp: Grasp, space: str = "wrench") -> np.ndarray:
+def grasp_maps(grasp: Grasp, space: Space = "wrench") -> np.ndarray:
     """Per-contact grasp maps.
 
     Parameters
@@ -66,13 +66,13 @@ def grasp_maps(grasp: Grasp, space: str = "wrench") -> np.ndarray:
 RANK_TOLERANCE = 1e-9
 
 
-def rank_deficient(grasp: Grasp, space: str = "wrench") -> np.ndarray:
+def rank_deficient(grasp: Grasp, space: Space = "wrench") -> np.ndarray:
     """(...) bool: whether each grasp's wrench space is flat (:data:`RANK_TOLERANCE`); such a grasp
     is never force closure, whatever its forces."""
     G = grasp_maps(grasp, space)  # (..., m, D, d)
     stacked = np.swapaxes(G, -3, -2).reshape(G.shape[:-3] + (G.shape[-2], -1))  # (..., D, m d)
-    singular = np.linalg.svd(stacked, compute_uv=False)
-    if singular.shape[-1] < stacked.shape[-2]:  # fewer columns than rows: rank < D
+    singular: np.ndarray = np.linalg.svd(stacked, compute_uv=False)
+    if np.shape(singular)[-1] < np.shape(stacked)[-2]:  # fewer columns than rows: rank < D
         return np.ones(grasp.batch_shape, dtype=bool)
     return singular[..., -1] <= RANK_TOLERANCE * singular[..., 0]
 
@@ -86,7 +86,7 @@ def min_force_wrench(maps: np.ndarray, normals: np.ndarray, min_force: np.ndarra
     return np.einsum("...mDd,...md,...m->...D", maps, normals, min_force)
 
 
-def contact_wrenches(grasp: Grasp, forces: np.ndarray, space: str = "wrench") -> np.ndarray:
+def contact_wrenches(grasp: Grasp, forces: np.ndarray, space: Space = "wrench") -> np.ndarray:
     """Wrenches of given contact forces.
 
     Parameters

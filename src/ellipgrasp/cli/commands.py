@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection
 
 import numpy as np
 
@@ -128,7 +128,7 @@ def plan_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_output(option: str, path: str, formats: Sequence[str] | None = None) -> None:
+def _check_output(option: str, path: str, formats: Collection[str] | None = None) -> None:
     """ValueError naming ``option`` unless ``path`` can be a new file (its folder exists), checked
     before the work; ``formats``: the extensions allowed (none: the default format)."""
     folder = os.path.dirname(os.path.abspath(path))

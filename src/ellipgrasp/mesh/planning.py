@@ -242,5 +242,5 @@ def _run_search(opts: PlanOptions, search: Search, score: Scorer, screen: Scorer
         tuples = tuples[keep]
         values, _ = score(tuples)
         tuples, values = search.run(score, tuples, values, end, None, opts.candidates, 4 * opts.top,
-                                    rounds=None if rounds is None else rounds - screened_rounds)
+                                    rounds=None if rounds is None or screened_rounds is None else rounds - screened_rounds)
     return tuples, values

@@ -6,12 +6,14 @@ baseline (distances to polytopes); a leaf module that imports no sibling.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 #: Clarabel settings tried in turn when a solve ends without an answer (insufficient progress,
 #: numerical error, iteration limit): the defaults, then more iterations with tighter static
 #: regularisation, then without presolve and with iterative refinement relaxed tolerances.
-_RETRY_SETTINGS = (
+_RETRY_SETTINGS: tuple[dict[str, Any], ...] = (
     {},
     {"max_iter": 400, "static_regularization_constant": 1e-7, "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9},
     {"max_iter": 800, "presolve_enable": False, "equilibrate_max_iter": 50, "tol_feas": 1e-7, "tol_gap_abs": 1e-7,

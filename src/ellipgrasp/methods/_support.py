@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_choice, require_int, require_seed
-from ellipgrasp.choices import NORMS
+from ellipgrasp.choices import NORMS, Norm, Space
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.wrench import grasp_maps
 
@@ -18,7 +18,7 @@ from ellipgrasp.wrench import grasp_maps
 FC_TOLERANCE = 1e-6
 
 
-def contact_data(grasp: Grasp, space: str):
+def contact_data(grasp: Grasp, space: Space):
     """Per flat grasp: (B, m, D, d) grasp maps, (B, m, d) normals, (B, m, d-1, d) tangents (rows),
     (B, m) friction, max and min force; computed once and shared by the SOCP and the search."""
     flat = grasp.reshape(-1)
@@ -32,7 +32,7 @@ def support_data(data):
     return G, n, mu, fmax, fmin
 
 
-def support_function(grasp: Grasp, directions: np.ndarray, norm: str = "linf", space: str = "wrench") -> np.ndarray:
+def support_function(grasp: Grasp, directions: np.ndarray, norm: Norm = "linf", space: Space = "wrench") -> np.ndarray:
     """h(u) of the exact GWS for each grasp and direction.
 
     Parameters
@@ -75,7 +75,7 @@ def sample_directions(count: int, D: int, seed: int) -> np.ndarray:
     return np.concatenate([np.eye(D), -np.eye(D), U])
 
 
-def search_directions(grasp: Grasp, norm: str = "linf", space: str = "wrench", samples: int = 2000,
+def search_directions(grasp: Grasp, norm: Norm = "linf", space: Space = "wrench", samples: int = 2000,
                       starts: int = 6, rounds: int = 120, seed: int = 0):
     """Local minima of h(u) over unit u, by sampling and local search (epsilon is their minimum).
 
@@ -144,7 +144,7 @@ def local_search(args, u, hu, norm, rounds, step, proposals, seed):
         noise = rng.normal(size=(K, proposals, D))
         trial = u[:, :, None, :] + step[:, :, None, None] * noise
         trial /= np.linalg.norm(trial, axis=-1, keepdims=True)
-        ht = support(*args, trial, norm)  # (b, K, P)
+        ht = support(*args, trial, norm)  # type: ignore[call-arg]  # (b, K, P); args: support's 5 arrays
         j = np.argmin(ht, axis=-1)
         hj = np.take_along_axis(ht, j[..., None], axis=-1)[..., 0]
         live = step >= 1e-9  # a converged start stays put, whatever the rest of the batch does

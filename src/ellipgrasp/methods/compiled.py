@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ellipgrasp.choices import Space
 from ellipgrasp.cones import EllipsoidCone, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods import _kernels
@@ -43,7 +44,7 @@ def flat_arrays(grasp: Grasp) -> tuple:
     return tuple(views)
 
 
-def kernel_inputs(grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
+def kernel_inputs(grasp: Grasp, cone: EllipsoidCone, space: Space) -> dict:
     """Spatial wrench space: the kernel builds the terms itself; otherwise they are passed in."""
     if space == "wrench" and grasp.dim == 3 and cone.name in KERNEL_MODELS:
         return {"arrays": flat_arrays(grasp), "cone": cone}
@@ -51,7 +52,7 @@ def kernel_inputs(grasp: Grasp, cone: EllipsoidCone, space: str) -> dict:
     return {"centers": centers, "shapes": shapes}
 
 
-def compiled_arrays(grasp: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, early: bool):
+def compiled_arrays(grasp: Grasp, cone: EllipsoidCone, space: Space, combos: np.ndarray, early: bool):
     """The compiled kernel's results, rows first: res (3, B) [fc, d_min, status] when early, else
     (6, B) [fc, d_min, d1, d2, distance, status] and per (4, B, J) [e, d1, d2, distance]."""
     res, per, flagged = _kernels.run(combos, _kernels.SUMMARY if early else _kernels.FULL,

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_bool, require_choice
-from ellipgrasp.choices import CONFOCAL_ROOTS, KERNELS, SPACES, WEIGHTS
+from ellipgrasp.choices import CONFOCAL_ROOTS, KERNELS, SPACES, WEIGHTS, Confocal, Kernel, Space, Weights
 from ellipgrasp.cones import EllipsoidCone, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods import _kernels
@@ -30,7 +30,7 @@ from ellipgrasp.result import Evaluation
 from ellipgrasp.units import unit_free
 
 
-def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", kernel: str = "auto") -> np.ndarray:
+def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: Space = "wrench", kernel: Kernel = "auto") -> np.ndarray:
     """Force-closure verdicts by the quadratic inequalities alone, with early rejection.
 
     Combinations are tested one at a time; a grasp leaves at its first failed inequality
@@ -71,7 +71,7 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: str = "wrench", k
     return verdict.reshape(grasp.batch_shape)
 
 
-def best_scalings(grasp: Grasp, cone, space: str = "wrench", weights: str = "uniform", rounds: int = 8) -> np.ndarray:
+def best_scalings(grasp: Grasp, cone, space: Space = "wrench", weights: Weights = "uniform", rounds: int = 8) -> np.ndarray:
     """Per-contact scalings t in (0, 1] of the cone model that bring the origin deepest inside.
 
     The objective is the worst combination's ``e_j / m`` (uniform weights) or ``phi_j`` (optimal
@@ -111,7 +111,7 @@ def _scalings_chunk(centers, shapes, combos, weights, rounds, lowest):
     return search_scalings(objective, len(centers), m, rounds, lowest)
 
 
-def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: str, combos: np.ndarray, weights: str,
+def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: Space, combos: np.ndarray, weights: str,
              force_closure: np.ndarray):
     """Quality on the true cones of ``original`` from the weakest directions of ``model``'s GWS
     ellipsoids (support_refine), for the grasps the ellipsoid verdict accepts.
@@ -136,7 +136,7 @@ def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: str, com
     return value, direction, possible
 
 
-def _use_numba(kernel: str, confocal: str) -> bool:
+def _use_numba(kernel: str, confocal: Confocal) -> bool:
     """Whether the compiled kernels run: ``"auto"`` picks them wherever they apply (confocal "exact")."""
     if kernel == "numba" and confocal != "exact":
         raise ValueError("kernel 'numba' computes the exact confocal root only; use confocal='exact' or kernel='numpy'.")
@@ -149,7 +149,7 @@ def _cone_in_units(options: dict, force_scale: float) -> dict | None:
     cone = resolve_cone(options.get("cone", "paper"))
     if cone.name != "custom":
         return None
-    scaled = tuple(tuple(x / force_scale for x in triple) for triple in cone.ellipsoids)
+    scaled = tuple((o / force_scale, a / force_scale, c / force_scale) for o, a, c in cone.ellipsoids)
     return {**options, "cone": EllipsoidCone("custom", scaled)}
 
 
@@ -159,11 +159,11 @@ def _cone_in_units(options: dict, force_scale: float) -> dict | None:
 def evaluate_ellipsoid(
     grasp: Grasp,
     cone="paper",
-    space: str = "wrench",
-    confocal: str = "exact",
+    space: Space = "wrench",
+    confocal: Confocal = "exact",
     early_rejection: bool = False,
-    kernel: str = "auto",
-    weights: str = "uniform",
+    kernel: Kernel = "auto",
+    weights: Weights = "uniform",
     scaling: bool = False,
     refine: bool = False,
 ) -> Evaluation:

@@ -22,7 +22,7 @@ import numpy as np
 from scipy import sparse
 
 from ellipgrasp._validate import require_choice, require_int
-from ellipgrasp.choices import BOUNDS, NORMS, SPACES
+from ellipgrasp.choices import BOUNDS, NORMS, SPACES, Bound, Norm, Space
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._conic import clarabel_solve
 from ellipgrasp.methods._support import (
@@ -112,13 +112,13 @@ def _polish(G, n, tangents, mu, fmax, fmin, u, norm, iterations=12, tol=1e-12):
 @unit_free(force_extras=("epsilon", "epsilon_lower", "gap", "radius"))
 def evaluate_exact(
     grasp: Grasp,
-    norm: str = "linf",
-    space: str = "wrench",
+    norm: Norm = "linf",
+    space: Space = "wrench",
     samples: int = 8000,
     starts: int = 40,
     rounds: int = 50,
     polish: int = 2,
-    bound: str = "axes",
+    bound: Bound = "axes",
     sides: int | None = None,
     seed: int = 0,
 ) -> Evaluation:
@@ -160,9 +160,9 @@ def evaluate_exact(
     values, directions = search(data, norm, samples, starts, rounds, seed)
     order = np.argsort(values, axis=1)  # polish the best starts of the force-closure grasps (different basins)
     for b in np.flatnonzero(verdict.reshape(-1)) if polish else ():
-        one = tuple(x[b] for x in data)
+        G, n, tangents, mu, fmax, fmin = (x[b] for x in data)
         for k in order[b, :polish]:
-            values[b, k], directions[b, k] = _polish(*one, directions[b, k], norm)
+            values[b, k], directions[b, k] = _polish(G, n, tangents, mu, fmax, fmin, directions[b, k], norm)
     best = np.argmin(values, axis=1)
     epsilon = values[np.arange(len(best)), best].reshape(grasp.batch_shape)
     direction = directions[np.arange(len(best)), best].reshape(grasp.batch_shape + directions.shape[-1:])

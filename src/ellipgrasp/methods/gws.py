@@ -13,6 +13,7 @@ import itertools
 
 import numpy as np
 
+from ellipgrasp.choices import Space
 from ellipgrasp.cones import EllipsoidCone, contact_ellipsoids, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._weights import optimal_weights
@@ -47,7 +48,7 @@ def combinations(contact_count: int, ellipsoid_count: int) -> np.ndarray:
     return _combinations(int(contact_count), int(ellipsoid_count))
 
 
-def contact_terms(grasp: Grasp, cone: EllipsoidCone, space: str = "wrench"):
+def contact_terms(grasp: Grasp, cone: EllipsoidCone, space: Space = "wrench"):
     """Per-contact, per-ellipsoid wrench-space centres and shapes.
 
     Returns
@@ -62,7 +63,7 @@ def contact_terms(grasp: Grasp, cone: EllipsoidCone, space: str = "wrench"):
     return centers, shapes
 
 
-def gws_ellipsoids(grasp: Grasp, cone="paper", space: str = "wrench"):
+def gws_ellipsoids(grasp: Grasp, cone="paper", space: Space = "wrench"):
     """The k^m GWS ellipsoids of each grasp (Eqs. 13, 17-21).
 
     Returns

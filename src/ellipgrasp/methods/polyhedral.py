@@ -23,7 +23,7 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
 from ellipgrasp._validate import require_bool, require_choice, require_int
-from ellipgrasp.choices import NORMS, SPACES, TESTS
+from ellipgrasp.choices import NORMS, SPACES, TESTS, Norm, Space, Test
 from ellipgrasp.cones import pyramid_vertices
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.result import Evaluation
@@ -59,14 +59,14 @@ def checked_sides(grasp: Grasp, sides: Any, norm: str) -> int:
     return sides
 
 
-def wrench_vertices(grasp: Grasp, sides: int = 6, space: str = "wrench", circumscribed: bool = False) -> np.ndarray:
+def wrench_vertices(grasp: Grasp, sides: int = 6, space: Space = "wrench", circumscribed: bool = False) -> np.ndarray:
     """(..., m, V, D) wrench-space vertices of each contact's truncated pyramid."""
     G = grasp_maps(grasp, space)  # (..., m, D, d)
     forces = pyramid_vertices(grasp, sides, circumscribed)  # (..., m, V, d)
     return np.einsum("...ij,...vj->...vi", G, forces)
 
 
-def gws_points(vertices: np.ndarray, norm: str = "linf") -> np.ndarray:
+def gws_points(vertices: np.ndarray, norm: Norm = "linf") -> np.ndarray:
     """Points whose hull is the GWS of one grasp.
 
     Parameters
@@ -202,7 +202,7 @@ def lp_force_closure(groups: list[np.ndarray]) -> bool:
     return bool(result.status == 0 and -result.fun > 1e-9)
 
 
-def _epsilons(vertices: np.ndarray, norm: str) -> np.ndarray:
+def _epsilons(vertices: np.ndarray, norm: Norm) -> np.ndarray:
     """(B,) signed distances: the hull's inradius inside; outside, minus the distance from the origin
     to the GWS (the hull's largest facet violation only where the distance program fails)."""
     out = np.array([hull_epsilon(gws_points(v, norm)) for v in vertices])
@@ -219,14 +219,14 @@ def _lp_verdicts(vertices: np.ndarray, norm: str) -> np.ndarray:
     return np.array([lp_force_closure(g) for g in groups], dtype=bool)
 
 
-def polyhedral_epsilon(grasp: Grasp, sides: int | None = None, norm: str = "linf", space: str = "wrench",
+def polyhedral_epsilon(grasp: Grasp, sides: int | None = None, norm: Norm = "linf", space: Space = "wrench",
                        circumscribed: bool = False) -> np.ndarray:
     """Ferrari-Canny epsilon of every grasp's polyhedral GWS, (...) float array (the quality of
     :func:`evaluate_polyhedral`, with its checks)."""
     return np.asarray(evaluate_polyhedral(grasp, sides, norm, space, "hull", circumscribed).quality)
 
 
-def polyhedral_force_closure(grasp: Grasp, sides: int | None = None, norm: str = "linf", space: str = "wrench",
+def polyhedral_force_closure(grasp: Grasp, sides: int | None = None, norm: Norm = "linf", space: Space = "wrench",
                              circumscribed: bool = False) -> np.ndarray:
     """Exact force-closure verdicts of the pyramid model by linear programming, (...) bool (no hull)."""
     if not isinstance(grasp, Grasp):
@@ -242,9 +242,9 @@ def polyhedral_force_closure(grasp: Grasp, sides: int | None = None, norm: str =
 def evaluate_polyhedral(
     grasp: Grasp,
     sides: int | None = None,
-    norm: str = "linf",
-    space: str = "wrench",
-    test: str = "hull",
+    norm: Norm = "linf",
+    space: Space = "wrench",
+    test: Test = "hull",
     circumscribed: bool = False,
 ) -> Evaluation:
     """Judge grasps by the polyhedral baseline.

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ellipgrasp.choices import Confocal, Space, Weights
 from ellipgrasp.cones import EllipsoidCone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._measures import measures
 from ellipgrasp.methods.gws import CHUNK_ENTRIES, contact_terms, weighted_ellipsoids
 
 
-def reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: str, confocal: str, combos: np.ndarray,
-                      weights: str = "uniform") -> dict:
+def reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: Space, confocal: Confocal, combos: np.ndarray,
+                      weights: Weights = "uniform") -> dict:
     """Per-combination e, d1, d2, distance (B, J) and flat (B, J) by eigen-decomposition (numpy).
 
     weights ``"optimal"``: each combination's ellipsoid is the optimal-weight outer ellipsoid of its

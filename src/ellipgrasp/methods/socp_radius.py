@@ -12,7 +12,7 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 from ellipgrasp._validate import require_choice
-from ellipgrasp.choices import NORMS, SPACES
+from ellipgrasp.choices import NORMS, SPACES, Norm, Space
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._conic import clarabel_solve
 from ellipgrasp.methods._support import contact_data
@@ -138,7 +138,7 @@ def _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, sides=32):
     return max(0.0, float(result.x[0])) if result.status == 0 else 0.0
 
 
-def exact_radius(grasp: Grasp, norm: str = "linf", space: str = "wrench") -> np.ndarray:
+def exact_radius(grasp: Grasp, norm: Norm = "linf", space: Space = "wrench") -> np.ndarray:
     """(...) float: the largest r with the cross-polytope of radius r inside the exact GWS (SOCP)."""
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", SPACES)
@@ -153,7 +153,7 @@ def radii(data, norm):
     boundary)."""
     radii = []
     for b in range(len(data[0])):
-        one = tuple(x[b] for x in data)
-        r = _socp_radius(*one, norm)
-        radii.append(_pyramid_radius(*one, norm) if r is None else r)
+        G, n, tangents, mu, fmax, fmin = (x[b] for x in data)
+        r = _socp_radius(G, n, tangents, mu, fmax, fmin, norm)
+        radii.append(_pyramid_radius(G, n, tangents, mu, fmax, fmin, norm) if r is None else r)
     return np.array(radii, dtype=np.float64)

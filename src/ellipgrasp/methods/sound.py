@@ -55,7 +55,7 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_choice, require_int
-from ellipgrasp.choices import INNER, SPACES
+from ellipgrasp.choices import INNER, SPACES, Inner, Space
 from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._measures import signed_distance
@@ -71,7 +71,7 @@ from ellipgrasp.wrench import grasp_maps, min_force_wrench, rank_deficient
 ROUNDING_MARGIN = 1e-6
 
 
-def wrench_radius(grasp: Grasp, space: str = "wrench", maps: np.ndarray | None = None) -> np.ndarray:
+def wrench_radius(grasp: Grasp, space: Space = "wrench", maps: np.ndarray | None = None) -> np.ndarray:
     """R_W (...): ``sum_i max_force_i sqrt(1 + mu_i^2) ||G_i||_2``, a ball about the origin that holds
     the exact GWS (wrench units); ``maps``: the grasp maps where already computed."""
     G = grasp_maps(grasp, space) if maps is None else maps
@@ -132,7 +132,7 @@ def _certificate(t, c_i, M_i, R_i):
 
 
 @unit_free(force_extras=("threshold_distance", "sqrt_distance", "certificate_radius", "rounding_margin"))
-def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scaling_rounds: int = 8) -> Evaluation:
+def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", scaling_rounds: int = 8) -> Evaluation:
     """Force closure and quality that are never optimistic against the exact circular cones.
 
     Parameters
@@ -171,7 +171,8 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
     for kind in ("threshold", "sqrt"):
         if inner not in ("all", kind):
             continue
-        t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), *c_i.shape[:2], scaling_rounds, lowest)
+        B, m = c_i.shape[:2]
+        t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), B, m, scaling_rounds, lowest)
              if scaling_rounds else np.ones(c_i.shape[:2]))
         t[no_search] = 1.0
         c, A_inv = _inner_ellipsoid(t, c_i, M_i, R_i, kind)
@@ -181,7 +182,10 @@ def evaluate_sound(grasp: Grasp, space: str = "wrench", inner: str = "all", scal
         best = np.maximum(best, d)
     if inner in ("all", "certificate"):
         B, m = c_i.shape[:2]
-        phi = lambda t: optimal_weights(*_scaled(t, c_i, M_i)[::-1], iterations=30)[1]  # noqa: E731
+        def phi(t):
+            centers, shapes = _scaled(t, c_i, M_i)
+            return optimal_weights(shapes, centers, iterations=30)[1]
+
         t = search_scalings(phi, B, m, scaling_rounds, lowest) if scaling_rounds else np.ones((B, m))
         t[no_search] = 1.0
         d = _certificate(t, c_i, M_i, R_i)

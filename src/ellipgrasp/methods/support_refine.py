@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ellipgrasp.choices import Space
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._measures import eigen_terms, nearest_point
 from ellipgrasp.methods._support import (
@@ -68,7 +69,7 @@ def weakest_directions(A_inv: np.ndarray, c: np.ndarray, level: float) -> np.nda
     return u / np.linalg.norm(u, axis=-1, keepdims=True)
 
 
-def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: str = "wrench", starts: int = STARTS,
+def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: Space = "wrench", starts: int = STARTS,
                     rounds: int = ROUNDS, proposals: int = PROPOSALS, step: float = STEP, samples: int = SAMPLES,
                     seed: int = 0):
     """Lowest true-cone support value reachable from candidate directions.
@@ -92,7 +93,7 @@ def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: str = "wrench",
     if samples:
         fixed = sample_directions(int(samples), directions.shape[-1], seed)
         directions = np.concatenate([directions, np.broadcast_to(fixed, directions.shape[:1] + fixed.shape)], axis=1)
-    h = support(*args, directions, "linf")  # (B, J)
+    h = support(*args, directions, "linf")  # type: ignore[call-arg]  # (B, J); args: support's 5 arrays
     K = min(int(starts), h.shape[1])
     pick = np.argsort(h, axis=1, kind="stable")[:, :K]
     u = np.take_along_axis(directions, pick[..., None], axis=1)

@@ -14,17 +14,19 @@ import json
 import os
 import sys
 import time
+from typing import Any
 
 import numpy as np
 from scipy import stats
 
+from ellipgrasp.choices import Method
 from ellipgrasp.cones import model_fit
 from ellipgrasp.evaluation import evaluate
 from ellipgrasp.mesh import SHAPES, MeshObject, bunny_object, facet_grasps, mesh_object
 from ellipgrasp.studies.tables import markdown_table
 
 #: name -> (method, options): the fast methods judged against the exact reference.
-MODELS = {
+MODELS: dict[str, tuple[Method, dict[str, Any]]] = {
     "ellipsoid paper (2 ellipsoids)": ("ellipsoid", {"cone": "paper"}),
     "ellipsoid single (1 ellipsoid)": ("ellipsoid", {"cone": "single"}),
     "ellipsoid tight (2 ellipsoids)": ("ellipsoid", {"cone": "tight"}),
@@ -37,8 +39,8 @@ MODELS = {
                                                                          "scaling": True, "refine": True}),
     "sound (inner ellipsoids)": ("sound", {}),
 }
-FULL = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8)}
-QUICK = {"grasps": 40, "contacts": (4,), "frictions": (0.5,)}
+FULL: dict[str, Any] = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8)}
+QUICK: dict[str, Any] = {"grasps": 40, "contacts": (4,), "frictions": (0.5,)}
 
 
 def study_objects() -> list[MeshObject]:
@@ -76,7 +78,8 @@ def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True
     """Run the study; write ``report.md``, ``results.json`` and one scatter figure per model."""
     settings = QUICK if quick else FULL
     os.makedirs(out, exist_ok=True)
-    rows, scatter = [], {name: ([], [], [], []) for name in MODELS}
+    rows: list[dict[str, Any]] = []
+    scatter: dict[str, tuple[list, list, list, list]] = {name: ([], [], [], []) for name in MODELS}
     start = time.perf_counter()
     for obj in study_objects():
         for fingers in settings["contacts"]:

@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -21,8 +22,9 @@ from ellipgrasp.studies.tables import text_table
 from ellipgrasp.studies.timing import format_seconds, median_seconds
 
 #: Grasps per batch and polyhedral subsample per contact count (full and quick runs).
-FULL = {"batch": {3: 1_000_000, 4: 1_000_000, 5: 300_000}, "polyhedral": {3: 20, 4: 5, 5: 1}, "stream": 10_000_000}
-QUICK = {"batch": {3: 50_000, 4: 50_000, 5: 20_000}, "polyhedral": {3: 3, 4: 1, 5: 0}, "stream": 200_000}
+FULL: dict[str, Any] = {"batch": {3: 1_000_000, 4: 1_000_000, 5: 300_000}, "polyhedral": {3: 20, 4: 5, 5: 1},
+                        "stream": 10_000_000}
+QUICK: dict[str, Any] = {"batch": {3: 50_000, 4: 50_000, 5: 20_000}, "polyhedral": {3: 3, 4: 1, 5: 0}, "stream": 200_000}
 STREAM_CHUNK = 100_000
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ellipgrasp.choices import Method
 from ellipgrasp.evaluation import evaluate
 from ellipgrasp.grasp import Grasp
 
@@ -41,7 +42,7 @@ def planar_study_grasp(alpha_deg, method: str) -> Grasp:
     return circle_grasp(alpha_deg, PLANAR_MIN_FORCE if method == "polyhedral" else 0.0)
 
 
-def switching_angle(method: str, tolerance_deg: float = 0.01, **options) -> float:
+def switching_angle(method: Method, tolerance_deg: float = 0.01, **options) -> float:
     """The angle alpha (degrees) where the 2-D study's grasp becomes force closure, by bisection.
 
     The verdict is taken in the force-only space; ``options`` go to :func:`evaluate`.

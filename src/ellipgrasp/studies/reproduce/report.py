@@ -7,6 +7,7 @@ import os
 import sys
 import time
 from datetime import UTC, datetime
+from typing import Any
 
 import numpy as np
 
@@ -18,8 +19,8 @@ from ellipgrasp.studies.reproduce.spatial import PAPER, agreement_and_correlatio
 from ellipgrasp.studies.tables import markdown_table
 from ellipgrasp.studies.timing import format_seconds
 
-FULL = {"table_grasps": 30, "agreement_grasps": 1000, "hull_grasps": None, "zero_checks": 10, "step_deg": 1.0}
-QUICK = {"table_grasps": 4, "agreement_grasps": 150, "hull_grasps": 12, "zero_checks": 3, "step_deg": 5.0}
+FULL: dict[str, Any] = {"table_grasps": 30, "agreement_grasps": 1000, "hull_grasps": None, "zero_checks": 10, "step_deg": 1.0}
+QUICK: dict[str, Any] = {"table_grasps": 4, "agreement_grasps": 150, "hull_grasps": 12, "zero_checks": 3, "step_deg": 5.0}
 
 
 def _save(fig, path: str) -> str:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 import numpy as np
 from scipy.stats import pearsonr, spearmanr
@@ -22,7 +23,7 @@ from ellipgrasp.studies.progress import Progress
 from ellipgrasp.studies.timing import median_seconds
 
 #: The paper's Table I and section IV-B figures.
-PAPER = {
+PAPER: dict[str, Any] = {
     "polyhedral_seconds": {"3": 0.1948, "4": 2.0704},
     "ellipsoid_seconds": {"3": 0.0020, "4": 0.0046},
     "quick_rejection_seconds": 0.00043,
