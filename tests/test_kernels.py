@@ -7,8 +7,6 @@ from ellipgrasp import Grasp, ellipsoid_force_closure, evaluate
 from ellipgrasp.mesh import demo_object, facet_grasps
 from ellipgrasp.testing import random_grasps
 
-pytest.importorskip("numba")
-
 KEYS = ("quality", "d1", "d2", "distance", "combination_e", "combination_d1", "combination_d2", "combination_distance")
 
 
