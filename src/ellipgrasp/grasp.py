@@ -56,7 +56,7 @@ def default_tangents(normals: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, init=False, eq=False)
 class Grasp:
-    """m point contacts with friction, for one grasp or a batch.
+    """m contacts with friction (hard point contacts or soft fingers), for one grasp or a batch.
 
     Parameters
     ----------
@@ -75,6 +75,14 @@ class Grasp:
     tangents : (..., m, 3) float, optional
         Each contact's first tangent t1 (spatial grasps only); it is projected onto the tangent
         plane and normalised, and ``t2 = n x t1``. Without it :func:`default_tangents` picks t1.
+    contact : ``"hard"`` (default), ``"soft"``, or a list of m of them
+        A soft contact (spatial grasps only) also transmits a torsional moment tau_n about its
+        normal, within the elliptic cone ``|f_t|^2 / mu^2 + tau_n^2 / torsion^2 <= f_n^2``
+        (MuJoCo's condim 4); its wrench is ``[f, torque_scale (p x f + tau_n n)]``.
+    torsion : float or (..., m), length units
+        Each soft contact's torsional friction coefficient mu_tau (torque per unit normal force),
+        >= 0; required for soft contacts, 0 for hard ones. A soft contact with torsion 0 is a hard
+        contact; the stored ``torsion`` (0 for every hard contact) is all that differs.
 
     All arrays broadcast against each other; the batch shape is the broadcast of their leading
     dimensions. Everything is stored as read-only float64 arrays of the full batch shape.
@@ -88,6 +96,7 @@ class Grasp:
     torque_scale: np.ndarray
     center: np.ndarray
     tangents: np.ndarray
+    torsion: np.ndarray
 
     def __init__(
         self,
@@ -99,6 +108,8 @@ class Grasp:
         torque_scale: Any = 1.0,
         center: Any = None,
         tangents: Any = None,
+        contact: Any = "hard",
+        torsion: Any = None,
     ) -> None:
         points, normals = _contact_arrays(points, normals)
         dim, m = points.shape[-1], points.shape[-2]
@@ -111,6 +122,7 @@ class Grasp:
             raise ValueError(f"center must have shape (..., {dim}); got {ref.shape}.")
         require_finite(ref, "center")
         t1 = None if tangents is None else _tangent_array(tangents, dim, m)
+        extras["torsion"] = _torsion_array(contact, torsion, dim, m)
 
         leading = [("points", points.shape[:-2]), ("normals", normals.shape[:-2])]
         leading += [(name, a.shape[:-1] if a.ndim else ()) for name, a in extras.items()]
@@ -127,6 +139,11 @@ class Grasp:
         gamma = broadcast_or_raise(gamma, batch, "torque_scale", "the batch shape")
         if np.any(gamma <= 0.0):
             raise ValueError("torque_scale must be > 0; got a value <= 0.")
+        with np.errstate(over="ignore", invalid="ignore"):
+            twist = per_contact["torsion"] * gamma[..., None] if dim == 3 else np.zeros(1)
+        if not np.all(np.isfinite(twist)):
+            raise ValueError("torsion and torque_scale must keep torque_scale * torsion within float64's range; "
+                             "got an overflow.")
         ref = broadcast_or_raise(ref, batch + (dim,), "center", "shape")
         with np.errstate(over="ignore", invalid="ignore"):
             arm = (points - ref[..., None, :]) * gamma[..., None, None]
@@ -175,15 +192,27 @@ class Grasp:
             return np.stack([self.tangents, t2, self.normals], axis=-1)
         return np.stack([self.tangents, self.normals], axis=-1)
 
+    @property
+    def soft(self) -> np.ndarray:
+        """(..., m) bool: the contacts that transmit a torsional moment (``torsion > 0``)."""
+        return self.torsion > 0.0
+
+    @property
+    def has_soft_contacts(self) -> bool:
+        """Whether any contact of the batch is soft (``torsion > 0``)."""
+        return bool(np.any(self.torsion > 0.0))
+
     def with_forces(self, max_force: Any = None, min_force: Any = None) -> Grasp:
         """The same contacts with other normal-force bounds (validated like the constructor's)."""
         planar = self.dim == 2
+        soft = self.has_soft_contacts
         return Grasp(self.points, self.normals, self.friction,
                      self.max_force if max_force is None else max_force,
                      self.min_force if min_force is None else min_force,
-                     self.torque_scale, self.center, None if planar else self.tangents)
+                     self.torque_scale, self.center, None if planar else self.tangents,
+                     "soft" if soft else "hard", self.torsion if soft else None)
 
-    def _replace(self, **arrays: np.ndarray) -> Grasp:
+    def _replace(self, **arrays: np.ndarray | None) -> Grasp:
         """The same grasp with some stored arrays replaced by already valid ones of the same shapes
         (no re-validation: for internal changes of units)."""
         new = object.__new__(Grasp)
@@ -214,7 +243,7 @@ class Grasp:
     def _map(self, fn) -> Grasp:
         """Apply ``fn(array, trailing_ndim)`` to every stored array; no re-validation needed."""
         tails = {"points": 2, "normals": 2, "friction": 1, "max_force": 1, "min_force": 1,
-                 "torque_scale": 0, "center": 1, "tangents": 2}
+                 "torque_scale": 0, "center": 1, "tangents": 2, "torsion": 1}
         new = object.__new__(Grasp)
         for name, tail in tails.items():
             array = np.asarray(fn(getattr(self, name), tail))  # a view where possible
@@ -227,7 +256,8 @@ class Grasp:
 
     def __repr__(self) -> str:
         kind = "spatial" if self.dim == 3 else "planar"
-        return f"Grasp({kind}, contacts={self.contact_count}, batch_shape={self.batch_shape})"
+        soft = f", soft contacts={int(np.count_nonzero(self.soft))}" if self.has_soft_contacts else ""
+        return f"Grasp({kind}, contacts={self.contact_count}, batch_shape={self.batch_shape}{soft})"
 
 
 def _contact_arrays(points: Any, normals: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -295,3 +325,30 @@ def _frame_tangents(normals: np.ndarray, t1: np.ndarray | None) -> np.ndarray:
     if np.any(length < 1e-9):
         raise ValueError("tangents must not be parallel to normals; got a tangent along its normal.")
     return t1 / length
+
+
+CONTACT_KINDS = ("hard", "soft")
+
+
+def _torsion_array(contact: Any, torsion: Any, dim: int, m: int) -> np.ndarray:
+    """Checked (..., m) torsional friction, 0 for hard contacts, from ``contact`` and ``torsion``."""
+    kinds = [contact] if isinstance(contact, str) else list(contact) if isinstance(contact, (list, tuple)) else None
+    if kinds is None or not all(isinstance(k, str) and k in CONTACT_KINDS for k in kinds) or len(kinds) not in (1, m):
+        raise ValueError(f"contact must be 'hard', 'soft' or a list of {m} of them (one per contact); got {contact!r}.")
+    soft = np.array([k == "soft" for k in kinds])
+    if torsion is None:
+        if np.any(soft):
+            raise ValueError("torsion must be given for soft contacts (mu_tau, torque per unit normal force, in "
+                             "length units); got contact='soft' without torsion.")
+        return np.zeros(())
+    if dim != 3 and np.any(soft):
+        raise ValueError("contact must be 'hard' for planar grasps; a planar contact has no torsion about its normal.")
+    value = require_finite(as_float_array(torsion, "torsion"), "torsion")
+    if np.any(value < 0.0):
+        raise ValueError("torsion must be >= 0 (length units); got a negative value.")
+    if not np.any(soft) and np.any(value > 0.0):
+        raise ValueError("torsion applies to soft contacts only; got torsion > 0 with contact='hard' "
+                         "(use contact='soft').")
+    if len(kinds) == m and not np.all(soft):  # mixed: hard contacts get 0
+        value = np.where(soft, value, 0.0) if value.ndim == 0 or value.shape[-1] in (1, m) else value
+    return value

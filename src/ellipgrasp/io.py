@@ -3,7 +3,8 @@
 
 A file holds either one grasp object or ``{"defaults": {...}, "grasps": [...]}``. A grasp object
 has ``points`` and ``normals`` (lists of m [x, y, z] or [x, y] rows) and may set ``name``,
-``friction``, ``max_force``, ``min_force``, ``torque_scale``, ``center`` and ``tangents``; keys it
+``friction``, ``max_force``, ``min_force``, ``torque_scale``, ``center``, ``tangents``, ``contact``
+(``"hard"``, ``"soft"`` or a list of m of them) and ``torsion`` (soft contacts); keys it
 leaves out come from ``defaults`` and then from :class:`~ellipgrasp.Grasp`'s own defaults.
 The result keys that ``ellipgrasp plan --format json`` writes (``force_closure``, ``quality``,
 ``polyhedral_epsilon`` beside each grasp; ``mesh``, ``units``, ``settings``, ``search`` beside
@@ -25,7 +26,8 @@ import numpy as np
 
 from ellipgrasp.grasp import Grasp
 
-GRASP_KEYS = ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "tangents")
+GRASP_KEYS = ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "tangents",
+              "contact", "torsion")
 #: Result keys that ``ellipgrasp plan --format json`` writes beside a grasp; read and ignored.
 RESULT_KEYS = ("force_closure", "quality", "polyhedral_epsilon")
 #: Keys that ``ellipgrasp plan --format json`` writes beside ``grasps``; read and ignored.
@@ -105,6 +107,8 @@ def _grasp_name(item: dict, index: int) -> str:
 def _check_values(values: dict, where: str) -> None:
     """ValueError naming ``where`` and the key unless every value is numeric (:func:`numeric_shape`)."""
     for key, value in values.items():
+        if key == "contact":  # text: "hard", "soft" or a list of them, checked by Grasp
+            continue
         try:
             numeric_shape(value, key)
         except ValueError as error:
@@ -208,6 +212,7 @@ def _compact(values: np.ndarray) -> float | list:
 def grasp_record(grasp: Grasp, name: str | None = None, **results: Any) -> dict[str, Any]:
     """The JSON form of one grasp (batch shape ()): ``name`` (when given), points, normals, friction,
     max_force, min_force, torque_scale, center (per-contact values as one number when all equal),
+    contact and torsion for grasps with soft contacts,
     then the ``results`` (keys of :data:`RESULT_KEYS`, plain numbers, booleans or None).
     :func:`grasps_from_data` reads it back to the same grasp (tangents are not written: the reader
     rebuilds the default frames, which only the polyhedral pyramids' orientation depends on)."""
@@ -221,6 +226,10 @@ def grasp_record(grasp: Grasp, name: str | None = None, **results: Any) -> dict[
     record.update(points=grasp.points.tolist(), normals=grasp.normals.tolist(), friction=_compact(grasp.friction),
                   max_force=_compact(grasp.max_force), min_force=_compact(grasp.min_force),
                   torque_scale=float(grasp.torque_scale), center=grasp.center.tolist())
+    if grasp.has_soft_contacts:
+        soft = grasp.soft
+        record["contact"] = "soft" if np.all(soft) else ["soft" if s else "hard" for s in soft]
+        record["torsion"] = _compact(grasp.torsion)
     for key, value in results.items():
         record[key] = value if value is None or isinstance(value, bool) else float(value)
     return record

@@ -114,7 +114,8 @@ def normalised(grasp: Grasp, force_scale: np.ndarray, length_scale: np.ndarray,
                          f"(squared in the wrench-space shapes); got {float(np.max(gamma)):.3g}.")
     points = (grasp.points - grasp.center[..., None, :] if relative is None else relative) / L
     return grasp._replace(points=points, center=np.zeros(grasp.center.shape), torque_scale=gamma,
-                          max_force=grasp.max_force / F, min_force=grasp.min_force / F)
+                          max_force=grasp.max_force / F, min_force=grasp.min_force / F,
+                          torsion=grasp.torsion / length_scale[..., None] if grasp.has_soft_contacts else None)
 
 
 def _rescaled(value: Any, force_scale: np.ndarray) -> Any:

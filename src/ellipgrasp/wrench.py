@@ -61,6 +61,45 @@ def grasp_maps(grasp: Grasp, space: Space = "wrench") -> np.ndarray:
     return np.concatenate([eye, torque], axis=-2)
 
 
+def torsion_wrenches(grasp: Grasp, space: Space = "wrench") -> np.ndarray:
+    """(..., m, D) wrench of a unit torsional moment about each contact's normal, ``[0, gamma n]``
+    (spatial wrench space; zero in force space). A soft contact's torsion tau_n adds ``tau_n`` times
+    it to the contact's wrench (docs/conventions.md#soft-contacts)."""
+    require_choice(space, "space", SPACES)
+    D = wrench_dimension(grasp.dim, space)
+    out = np.zeros(grasp.points.shape[:-1] + (D,))
+    if space == "wrench" and grasp.dim == 3:
+        out[..., 3:] = grasp.torque_scale[..., None, None] * grasp.normals
+    return out
+
+
+def circular_maps(grasp: Grasp, space: Space = "wrench") -> np.ndarray:
+    """Grasp maps in each contact's circular-cone coordinates: :func:`grasp_maps` (..., m, D, d) when
+    every contact is hard; with a soft contact (spatial wrench space) (..., m, D, 4), the fourth
+    column ``(torsion / friction) [0, gamma n]`` taking ``tau' = tau_n friction / torsion``, so that
+    the soft contact's elliptic cone becomes the circular ``|(f_t, tau')| <= friction f_n`` (a hard
+    contact's fourth column is 0). See :func:`circular_frames` for the matching normals and tangents."""
+    G = grasp_maps(grasp, space)
+    if not (grasp.has_soft_contacts and space == "wrench" and grasp.dim == 3):
+        return G
+    twist = torsion_wrenches(grasp, space) * (grasp.torsion / grasp.friction)[..., None]
+    return np.concatenate([G, twist[..., :, None]], axis=-1)
+
+
+def circular_frames(grasp: Grasp, space: Space = "wrench") -> tuple[np.ndarray, np.ndarray]:
+    """Normals (..., m, d') and tangent rows (..., m, d' - 1, d') in the coordinates of
+    :func:`circular_maps` (d' = d, or 4 with soft contacts: ``[n, 0]`` and the rows t1, t2, e_tau)."""
+    normals, tangents = grasp.normals, np.swapaxes(grasp.frames, -1, -2)[..., :-1, :]
+    if not (grasp.has_soft_contacts and space == "wrench" and grasp.dim == 3):
+        return normals, tangents
+    pad = np.zeros(normals.shape[:-1] + (1,))
+    normals = np.concatenate([normals, pad], axis=-1)
+    tangents = np.concatenate([tangents, np.zeros(tangents.shape[:-1] + (1,))], axis=-1)
+    e_tau = np.zeros(normals.shape[:-1] + (1, 4))
+    e_tau[..., 0, 3] = 1.0
+    return normals, np.concatenate([tangents, e_tau], axis=-2)
+
+
 #: A grasp wrench space is flat (rank-deficient) when the smallest singular value of the D x (m d)
 #: matrix [G_1 ... G_m] is below this share of its largest (two hard contacts, collinear contacts).
 RANK_TOLERANCE = 1e-9
@@ -71,6 +110,9 @@ def rank_deficient(grasp: Grasp, space: Space = "wrench") -> np.ndarray:
     is never force closure, whatever its forces."""
     G = grasp_maps(grasp, space)  # (..., m, D, d)
     stacked = np.swapaxes(G, -3, -2).reshape(G.shape[:-3] + (G.shape[-2], -1))  # (..., D, m d)
+    if grasp.has_soft_contacts:  # a soft contact's torsion adds the column torsion * [0, gamma n]
+        twist = torsion_wrenches(grasp, space) * grasp.torsion[..., None]  # (..., m, D)
+        stacked = np.concatenate([stacked, np.swapaxes(twist, -1, -2)], axis=-1)
     singular: np.ndarray = np.linalg.svd(stacked, compute_uv=False)
     if np.shape(singular)[-1] < np.shape(stacked)[-2]:  # fewer columns than rows: rank < D
         return np.ones(grasp.batch_shape, dtype=bool)

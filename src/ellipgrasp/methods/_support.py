@@ -12,7 +12,7 @@ import numpy as np
 from ellipgrasp._validate import require_choice, require_int, require_seed
 from ellipgrasp.choices import NORMS, Norm, Space
 from ellipgrasp.grasp import Grasp
-from ellipgrasp.wrench import grasp_maps
+from ellipgrasp.wrench import circular_frames, circular_maps
 
 #: The SOCP's r (force units, relative to the largest max_force) above which a grasp is force closure.
 FC_TOLERANCE = 1e-6
@@ -20,10 +20,12 @@ FC_TOLERANCE = 1e-6
 
 def contact_data(grasp: Grasp, space: Space):
     """Per flat grasp: (B, m, D, d) grasp maps, (B, m, d) normals, (B, m, d-1, d) tangents (rows),
-    (B, m) friction, max and min force; computed once and shared by the SOCP and the search."""
+    (B, m) friction, max and min force; computed once and shared by the SOCP and the search. With
+    soft contacts d = 4, in the circular-cone coordinates of :func:`ellipgrasp.wrench.circular_maps`
+    (the torsion is a third tangential component), so every formula below holds unchanged."""
     flat = grasp.reshape(-1)
-    tangents = np.swapaxes(flat.frames, -1, -2)[:, :, :-1, :]
-    return grasp_maps(flat, space), flat.normals, tangents, flat.friction, flat.max_force, flat.min_force
+    normals, tangents = circular_frames(flat, space)
+    return circular_maps(flat, space), normals, tangents, flat.friction, flat.max_force, flat.min_force
 
 
 def support_data(data):

@@ -23,16 +23,16 @@ FULL_ROWS = ("force_closure", "d_min", "d1", "d2", "distance")
 PER_ROWS = ("e", "d1", "d2", "distance")
 
 
-FLAT_NAMES = ("points", "normals", "center", "torque_scale", "friction", "max_force", "min_force")
+FLAT_NAMES = ("points", "normals", "center", "torque_scale", "friction", "max_force", "min_force", "torsion")
 
 
 def flat_arrays(grasp: Grasp) -> tuple:
     """The arrays the spatial kernel reads (points, normals, center, torque_scale, friction,
-    max_force, min_force), as views with one flat batch axis (cheaper than Grasp.reshape)."""
+    max_force, min_force, torsion), as views with one flat batch axis (cheaper than Grasp.reshape)."""
     lead = len(grasp.batch_shape)
     if lead == 0:
         return (grasp.points[None], grasp.normals[None], grasp.center[None], grasp.torque_scale[None],
-                grasp.friction[None], grasp.max_force[None], grasp.min_force[None])
+                grasp.friction[None], grasp.max_force[None], grasp.min_force[None], grasp.torsion[None])
     views = []
     for name in FLAT_NAMES:
         value = getattr(grasp, name)
@@ -101,7 +101,7 @@ def screening_scores(points: np.ndarray, normals: np.ndarray, center: np.ndarray
     per_contact[0], per_contact[1], per_contact[2] = friction, max_force, 0.0
     arrays = (frozen(points), frozen(normals), frozen(np.broadcast_to(center, (B, 3))),
               frozen(np.full(B, torque_scale)), frozen(per_contact[0]), frozen(per_contact[1]),
-              frozen(per_contact[2]))
+              frozen(per_contact[2]), frozen(per_contact[2]))  # no min force, hard contacts (torsion 0)
     res, _, flagged = _kernels.run(combinations(m, cone.count), _kernels.SUMMARY, arrays=arrays, cone=cone,
                                    floor=floor)
     quality, verdict = res[1], res[0] == 1.0

@@ -17,7 +17,7 @@ from ellipgrasp.choices import Space
 from ellipgrasp.cones import EllipsoidCone, contact_ellipsoids, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._weights import optimal_weights
-from ellipgrasp.wrench import grasp_maps
+from ellipgrasp.wrench import grasp_maps, torsion_wrenches
 
 #: Grasp-combination-entries per chunk of the batched computation (bounds the memory).
 CHUNK_ENTRIES = 2_000_000
@@ -54,12 +54,21 @@ def contact_terms(grasp: Grasp, cone: EllipsoidCone, space: Space = "wrench"):
     Returns
     -------
     centers : (..., m, k, D) float, ``G_i o_ik n_i``.
-    shapes : (..., m, k, D, D) float, ``G_i Q_ik G_i^T``.
+    shapes : (..., m, k, D, D) float, ``G_i Q_ik G_i^T``, plus for a soft contact
+        ``(a_ik torsion_i / mu_i)^2 w_i w_i^T`` with ``w_i = [0, gamma n_i]``: scaling tau_n by
+        mu / torsion makes its elliptic cone circular in 4-D, where the model ellipsoid has the
+        tangential semi-axis a on all three axes orthogonal to the normal
+        (docs/method.md#soft-contacts).
     """
     force_centers, force_shapes = contact_ellipsoids(grasp, cone)  # (..., m, k, d), (..., m, k, d, d)
     G = grasp_maps(grasp, space)[..., None, :, :]  # (..., m, 1, D, d)
     centers = np.einsum("...ij,...j->...i", G, force_centers)
     shapes = G @ force_shapes @ np.swapaxes(G, -1, -2)
+    if grasp.has_soft_contacts and space == "wrench":
+        _, tangential, _ = cone.parameters(grasp.friction, grasp.max_force, grasp.min_force, grasp.dim)
+        twist = torsion_wrenches(grasp, space)[..., None, :]  # (..., m, 1, D)
+        scale = (tangential * (grasp.torsion / grasp.friction)[..., None])[..., None, None]  # (..., m, k, 1, 1)
+        shapes = shapes + scale**2 * (twist[..., :, None] * twist[..., None, :])
     return centers, shapes
 
 

@@ -28,7 +28,7 @@ from ellipgrasp.cones import pyramid_vertices
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.result import Evaluation
 from ellipgrasp.units import unit_free
-from ellipgrasp.wrench import grasp_maps
+from ellipgrasp.wrench import circular_maps
 
 #: Interior margins below this share of the largest vertex norm count as zero.
 ZERO_TOLERANCE = 1e-9
@@ -51,6 +51,8 @@ def checked_sides(grasp: Grasp, sides: Any, norm: str) -> int:
         V = 2 * sides
     if not np.any(grasp.min_force > 0.0):
         V = V // 2 + 1
+    if grasp.has_soft_contacts:  # the two torsion edges (at both force bounds with a min force)
+        V += 2 if not np.any(grasp.min_force > 0.0) else 4
     m = grasp.contact_count
     points = V**m if norm == "linf" else V * m
     if points > MAX_HULL_POINTS:
@@ -60,9 +62,28 @@ def checked_sides(grasp: Grasp, sides: Any, norm: str) -> int:
 
 
 def wrench_vertices(grasp: Grasp, sides: int = 6, space: Space = "wrench", circumscribed: bool = False) -> np.ndarray:
-    """(..., m, V, D) wrench-space vertices of each contact's truncated pyramid."""
-    G = grasp_maps(grasp, space)  # (..., m, D, d)
+    """(..., m, V, D) wrench-space vertices of each contact's truncated pyramid.
+
+    With soft contacts (spatial wrench space) the pyramid lives in the circular-cone coordinates of
+    :func:`ellipgrasp.wrench.circular_maps` (f_t1, f_t2, tau', f_n): inscribed, it gets two more
+    edges ``n +- friction e_tau`` (a bipyramid over the tangential polygon, inside the cone);
+    circumscribed, each edge e_k becomes the two ``e_k +- friction e_tau`` (a prism over the
+    circumscribed polygon, which holds the cone's tangential ball) (docs/method.md#soft-contacts).
+    """
     forces = pyramid_vertices(grasp, sides, circumscribed)  # (..., m, V, d)
+    G = circular_maps(grasp, space)  # (..., m, D, d) or (..., m, D, 4)
+    if G.shape[-1] == 4:
+        forces = np.concatenate([forces, np.zeros(forces.shape[:-1] + (1,))], axis=-1)
+        lift = np.zeros(forces.shape[:-2] + (1, 4))
+        lift[..., 3] = grasp.friction[..., None]
+        if circumscribed:  # scale each vertex's lift by its normal force: e_k +- mu e_tau at every level
+            level = np.einsum("...vd,...d->...v", forces[..., :3], grasp.normals)[..., None]
+            forces = np.concatenate([forces + level * lift, forces - level * lift], axis=-2)
+        else:
+            normal = np.concatenate([grasp.normals, np.zeros(grasp.normals.shape[:-1] + (1,))], axis=-1)[..., None, :]
+            edges = np.concatenate([normal + lift, normal - lift], axis=-2)  # (..., m, 2, 4)
+            levels = [grasp.max_force] if np.all(grasp.min_force == 0.0) else [grasp.min_force, grasp.max_force]
+            forces = np.concatenate([forces] + [f[..., None, None] * edges for f in levels], axis=-2)
     return np.einsum("...ij,...vj->...vi", G, forces)
 
 

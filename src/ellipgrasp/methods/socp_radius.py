@@ -118,19 +118,23 @@ def _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, sides=32):
     in the exact one, so the value is a certified lower bound of the exact r (0 if infeasible)."""
     nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc = _radius_rows(G, n, tangents, mu, fmax, fmin, norm)
     d = G.shape[2]
-    angles = 2.0 * np.pi * (np.arange(sides) + 0.5) / sides if d == 3 else np.array([0.0, np.pi])
-    inradius = np.cos(np.pi / sides) if d == 3 else 1.0
+    if d == 3:  # a polygon of ``sides`` facets about the tangential disc
+        angles = 2.0 * np.pi * (np.arange(sides) + 0.5) / sides
+        facets, inradius = np.stack([np.cos(angles), np.sin(angles)], axis=-1), np.cos(np.pi / sides)
+    elif d == 4:  # soft contacts: the cube inscribed in the tangential ball (f_t1, f_t2, tau')
+        facets, inradius = np.concatenate([np.eye(3), -np.eye(3)]), 1.0 / np.sqrt(3.0)
+    else:  # planar: the cone is exactly its two edges
+        facets, inradius = np.array([[1.0], [-1.0]]), 1.0
     polygon = []
     for soc in rows_soc:  # soc[0] = {f_n: -mu}, soc[1:] = {f_t: -1}
         (fn, minus_mu), = soc[0].items()
         tangential = [next(iter(row)) for row in soc[1:]]
-        for angle in angles:
+        for direction in facets:
             row = {fn: minus_mu * inradius}
-            direction = (np.cos(angle), np.sin(angle))[: d - 1]
             for var, coefficient in zip(tangential, direction):
                 if coefficient != 0.0:
                     row[var] = coefficient
-            polygon.append(row)  # t . f_t - mu cos(pi / sides) f_n <= 0
+            polygon.append(row)  # t . f_t - mu inradius f_n <= 0
     cost = np.zeros(nvar)
     cost[0] = -1.0
     result = linprog(cost, A_ub=_sparse(rows_nn + polygon, nvar), b_ub=np.array(b_nn + [0.0] * len(polygon)),

@@ -64,7 +64,7 @@ from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
 from ellipgrasp.methods.gws import contact_terms
 from ellipgrasp.result import Evaluation
 from ellipgrasp.units import unit_free
-from ellipgrasp.wrench import grasp_maps, min_force_wrench, rank_deficient
+from ellipgrasp.wrench import circular_frames, circular_maps, min_force_wrench, rank_deficient
 
 #: The sound verdict's margin per contact, relative to R_W (module docstring, step 4;
 #: docs/references.md#step-5-rounding-margin).
@@ -73,8 +73,10 @@ ROUNDING_MARGIN = 1e-6
 
 def wrench_radius(grasp: Grasp, space: Space = "wrench", maps: np.ndarray | None = None) -> np.ndarray:
     """R_W (...): ``sum_i max_force_i sqrt(1 + mu_i^2) ||G_i||_2``, a ball about the origin that holds
-    the exact GWS (wrench units); ``maps``: the grasp maps where already computed."""
-    G = grasp_maps(grasp, space) if maps is None else maps
+    the exact GWS (wrench units); G_i in circular-cone coordinates (:func:`ellipgrasp.wrench.circular_maps`:
+    a soft contact's |(f, tau')| is at most max_force sqrt(1 + mu^2) too); ``maps``: those maps where
+    already computed."""
+    G = circular_maps(grasp, space) if maps is None else maps
     norms = np.linalg.norm(G, ord=2, axis=(-2, -1))  # (..., m)
     return np.sum(grasp.max_force * np.sqrt(1.0 + grasp.friction**2) * norms, axis=-1)
 
@@ -194,8 +196,8 @@ def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", 
         best = np.maximum(best, d)
     # the all-min-force wrench w0 lies in the exact GWS, so -|w0| <= epsilon too: a finite floor where no
     # inner ellipsoid holds the origin (the certificate alone gives -inf there)
-    G = grasp_maps(flat, space)
-    pushed = np.linalg.norm(min_force_wrench(G, flat.normals, flat.min_force), axis=-1)
+    G = circular_maps(flat, space)
+    pushed = np.linalg.norm(min_force_wrench(G, circular_frames(flat, space)[0], flat.min_force), axis=-1)
     best = np.maximum(best, -pushed)
     margin = ROUNDING_MARGIN * flat.contact_count * wrench_radius(flat, space, G)
     extras["rounding_margin"] = margin.reshape(batch)

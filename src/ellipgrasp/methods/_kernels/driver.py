@@ -18,11 +18,12 @@ FULL, SUMMARY, VERDICT = 0, 1, 2
 
 
 #: The kernels' inputs: raw spatial contacts (spatial True: points, normals (B, m, 3), center (B, 3),
-#: gamma (B,), cone model code and custom triples, mu, fmax, fmin (B, m), k ellipsoids per contact) or
+#: gamma (B,), cone model code and custom triples, mu, fmax, fmin, torsion (B, m; torsion 0 for a hard
+#: contact), k ellipsoids per contact) or
 #: given per-contact terms (spatial False: centers (B, m, k, D), shapes (B, m, k, D, D)); the unused
 #: ones are small read-only placeholders.
 Inputs = namedtuple("Inputs", ["spatial", "points", "normals", "center", "gamma", "model", "triples", "mu", "fmax",
-                               "fmin", "k", "centers", "shapes"])
+                               "fmin", "torsion", "k", "centers", "shapes"])
 #: One thread's work arrays: the per-contact terms being built, a combination's matrix, its factors and
 #: vectors, and per combination (J) the summary mode's kept factors and bounds.
 Scratch = namedtuple("Scratch", ["centers", "shapes", "GG", "gn", "pv", "S", "L", "W", "ta", "tb", "ct", "ip", "lr",
@@ -129,7 +130,7 @@ def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None, floor=-
     """Run a kernel on a flat batch.
 
     Spatial wrench space: ``arrays`` (points (B, m, 3), normals (B, m, 3), center (B, 3),
-    torque_scale (B,), friction, max_force, min_force (B, m)) and the EllipsoidCone ``cone`` (terms
+    torque_scale (B,), friction, max_force, min_force, torsion (B, m)) and the EllipsoidCone ``cone`` (terms
     built in the kernel). Otherwise the per-contact terms centers (B, m, k, D) and shapes
     (B, m, k, D, D). ``floor`` (SUMMARY only): force-closure grasps whose d_min is certainly below
     it get an upper bound of d_min below it (the smallest d1) instead of d_min (see grasp_summary).
@@ -149,11 +150,11 @@ def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None, floor=-
     if spatial:
         triples = (_readonly(np.array(cone.ellipsoids, dtype=np.float64).reshape(-1, 3)) if cone.name == "custom"
                    else _NO_TRIPLES)
-        points, normals, center, torque_scale, friction, max_force, min_force = arrays
+        points, normals, center, torque_scale, friction, max_force, min_force, torsion = arrays
         inputs = Inputs(True, points, normals, center, torque_scale, MODELS[cone.name], triples, friction, max_force,
-                        min_force, cone.count, d4, d5)
+                        min_force, torsion, cone.count, d4, d5)
     else:
-        inputs = Inputs(False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, centers.shape[2],
+        inputs = Inputs(False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, d2, centers.shape[2],
                         _readonly(np.ascontiguousarray(centers)), _readonly(np.ascontiguousarray(shapes)))
     args = (inputs, combos, float(m), float(floor), mode, res, per)
     if B >= PARALLEL_FROM:

@@ -25,9 +25,11 @@ def cone_parameters(model, triples, mu, fmax, fmin, kk):
 @njit(cache=True, inline="always", error_model="numpy")
 def spatial_terms(x, b, w, k_from, k_to):
     """centers (m, k, 6) = o G n and the lower triangles of shapes (m, k, 6, 6) =
-    a^2 G G^T + (c^2 - a^2) (G n)(G n)^T, for the ellipsoids k_from..k_to-1 of grasp b (x: the
+    a^2 G G^T + (c^2 - a^2) (G n)(G n)^T (+ the soft contacts' torsion term), for the ellipsoids
+    k_from..k_to-1 of grasp b (x: the
     driver's Inputs; written into the work arrays w.centers and w.shapes)."""
     P, N, center, gamma, mu, fmax, fmin = x.points, x.normals, x.center, x.gamma, x.mu, x.fmax, x.fmin
+    torsion = x.torsion
     model, triples = x.model, x.triples
     centers, shapes, GG, gn, pv = w.centers, w.shapes, w.GG, w.gn, w.pv
     m = P.shape[1]
@@ -65,3 +67,8 @@ def spatial_terms(x, b, w, k_from, k_to):
                 centers[i, kk, r] = o * gn[r]
                 for col in range(r + 1):
                     shapes[i, kk, r, col] = a2 * GG[r, col] + w * gn[r] * gn[col]
+            if torsion[b, i] > 0.0:  # soft: (a torsion / mu)^2 w w^T, w = [0, g n] (docs/method.md#soft-contacts)
+                s2 = (ta * torsion[b, i] / mu[b, i]) ** 2 * g * g
+                for r in range(3):
+                    for col in range(r + 1):
+                        shapes[i, kk, 3 + r, 3 + col] += s2 * N[b, i, r] * N[b, i, col]
