@@ -26,10 +26,13 @@ class GraspSpec:
     min_force: np.ndarray
     torque_scale: float
     layout: str
+    torsion: np.ndarray | None = None  # soft contacts' mu_tau (0 for the hard ones), None: all hard
 
     def grasp(self, **changes) -> Grasp:
         args = dict(points=self.points, normals=self.normals, friction=self.friction, max_force=self.max_force,
                     min_force=self.min_force, torque_scale=self.torque_scale)
+        if self.torsion is not None:
+            args.update(contact="soft", torsion=self.torsion)
         args.update(changes)
         return Grasp(**args)
 
@@ -49,9 +52,10 @@ def _layout_points(rng, layout, batch, m, dim):
 
 @st.composite
 def grasp_specs(draw, max_contacts=5, spatial_only=False, max_batch=3, force_exponent=(-100, 100),
-                length_exponent=(-30, 30), layouts=LAYOUTS, min_contacts=1):
+                length_exponent=(-30, 30), layouts=LAYOUTS, min_contacts=1, soft=True):
     """Valid grasp arguments: 1 to ``max_contacts`` contacts, a batch of 0 to ``max_batch`` leading
-    grasps, forces scaled by 10^k and lengths by 10^j (with torque_scale 10^-j)."""
+    grasps, forces scaled by 10^k and lengths by 10^j (with torque_scale 10^-j); with ``soft``, a
+    quarter of the spatial grasps have soft contacts (some of them hard, torsion 0)."""
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     dim = 3 if spatial_only else draw(st.sampled_from((3, 3, 3, 2)))
@@ -76,4 +80,7 @@ def grasp_specs(draw, max_contacts=5, spatial_only=False, max_batch=3, force_exp
     max_force = force * rng.uniform(0.5, 2.0, size=batch + (m,))
     share = draw(st.sampled_from((0.0, 0.0, 0.2, 0.9)))
     min_force = max_force * share * rng.uniform(0.0, 1.0, size=batch + (m,))
-    return GraspSpec(p * length, n, friction, max_force, min_force, 1.0 / length, layout)
+    torsion = None
+    if soft and dim == 3 and draw(st.integers(0, 3)) == 0:
+        torsion = length * rng.uniform(0.0, 0.1, size=batch + (m,)) * (rng.random(batch + (m,)) < 0.7)
+    return GraspSpec(p * length, n, friction, max_force, min_force, 1.0 / length, layout, torsion)

@@ -139,7 +139,8 @@ def test_contact_order_does_not_matter(method):
         permuted = spec.grasp(points=spec.points[..., order, :], normals=spec.normals[..., order, :],
                               friction=spec.friction[..., order], max_force=spec.max_force[..., order],
                               min_force=spec.min_force[..., order],
-                              **({"tangents": grasp.tangents[..., order, :]} if grasp.dim == 3 else {}))
+                              **({"tangents": grasp.tangents[..., order, :]} if grasp.dim == 3 else {}),
+                              **({} if spec.torsion is None else {"torsion": spec.torsion[..., order]}))
         assert_same(method, grasp, run(method, grasp, "contact order"), run(method, permuted, "contact order"),
                     tolerance=SEARCH_TOLERANCE)
         counted("contact order", method)
@@ -183,7 +184,8 @@ def test_force_and_length_units_do_not_matter(method):
         s = 2.0**two_power
         fc2, q2 = run(method, spec.grasp(max_force=spec.max_force * s, min_force=spec.min_force * s), "units")
         assert np.array_equal(fc, fc2) and np.array_equal(q * s, q2)
-        fc3, q3 = run(method, spec.grasp(points=spec.points * s, torque_scale=spec.torque_scale / s), "units")
+        fc3, q3 = run(method, spec.grasp(points=spec.points * s, torque_scale=spec.torque_scale / s,
+                                         **({} if spec.torsion is None else {"torsion": spec.torsion * s})), "units")
         assert np.array_equal(fc, fc3) and np.array_equal(q, q3)
         t = 10.0**ten_power
         fc4, q4 = run(method, spec.grasp(max_force=spec.max_force * t, min_force=spec.min_force * t), "units")
@@ -198,7 +200,8 @@ def test_rank_deficient_grasps_are_never_force_closure(method):
     """Two hard contacts or collinear contacts span no full GWS: never force closure."""
 
     @examples(method)
-    @given(specs(method, spatial_only=True, layouts=("antipodal", "collinear", "coincident"), max_contacts=4))
+    @given(specs(method, spatial_only=True, layouts=("antipodal", "collinear", "coincident"), max_contacts=4,
+                 soft=False))
     def law(spec):
         fc, q = run(method, spec.grasp(), "rank deficient")
         assert not np.any(fc), q
