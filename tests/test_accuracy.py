@@ -33,6 +33,9 @@ def test_quick_study_writes_report(tmp_path, capsys):
     assert [h["model"] for h in results["headline"]] == list(MODELS)
     sound = [r for r in results["rows"] if r["model"].startswith("sound")]
     assert all(r["false_positive_rate"] == 0.0 for r in sound)
-    assert "Headline" in (out / "report.md").read_text()
+    assert "Headline" in (out / "report.md").read_text() and "## Soft contacts" in (out / "report.md").read_text()
+    soft = results["soft_rows"]
+    assert {r["contacts"] for r in soft} == {2} and all(r["grasps"] == 30 for r in soft)
+    assert all(r["false_positive_rate"] == 0.0 for r in soft if r["model"].startswith("sound"))
     assert all(os.path.isfile(out / f) for f in results["figures"].values())
     assert "agreement" in capsys.readouterr().out

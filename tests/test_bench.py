@@ -24,6 +24,9 @@ def test_bench_quick_json_has_every_figure(capsys):
         assert data["speedup_vs_polyhedral"][m] > 1
     assert data["single_grasp_us"] > 0 and 0 < data["peak_memory_mb"] < 4096
     assert data["stream"]["grasps"] == 200_000
+    soft = data["soft"]["rows"]
+    assert set(soft) == {"2", "4"} and all(r["grasps_per_second"] > 0 for r in soft.values())
+    assert soft["2"]["polyhedral_seconds_per_grasp"] > 0 and "polyhedral_seconds_per_grasp" not in soft["4"]
 
 
 def test_evaluate_stream_equals_one_batch():

@@ -22,6 +22,7 @@ from scipy import stats
 from ellipgrasp.choices import Method
 from ellipgrasp.cones import model_fit
 from ellipgrasp.evaluation import evaluate
+from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh import SHAPES, MeshObject, bunny_object, facet_grasps, mesh_object
 from ellipgrasp.studies.tables import markdown_table
 
@@ -39,8 +40,13 @@ MODELS: dict[str, tuple[Method, dict[str, Any]]] = {
                                                                          "scaling": True, "refine": True}),
     "sound (inner ellipsoids)": ("sound", {}),
 }
-FULL: dict[str, Any] = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8)}
-QUICK: dict[str, Any] = {"grasps": 40, "contacts": (4,), "frictions": (0.5,)}
+FULL: dict[str, Any] = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8),
+                        "soft_grasps": 200, "soft_contacts": (2, 3, 4), "torsions": (0.001, 0.01)}
+QUICK: dict[str, Any] = {"grasps": 40, "contacts": (4,), "frictions": (0.5,),
+                         "soft_grasps": 30, "soft_contacts": (2,), "torsions": (0.01,)}
+#: The soft-contact rows' models (the refined and scaled variants as above; friction 0.5).
+SOFT_MODELS = ("ellipsoid paper (2 ellipsoids)", "ellipsoid single (1 ellipsoid)", "ellipsoid paper, refined quality",
+               "ellipsoid single, optimal weights, scaled", "sound (inner ellipsoids)")
 
 
 def study_objects() -> list[MeshObject]:
@@ -102,17 +108,40 @@ def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True
                     for store, value in zip(scatter[name], (fast.quality, exact.quality, fast.force_closure,
                                                              exact.force_closure)):
                         store.append(np.asarray(value))
+    soft = soft_rows(study_objects()[0], settings, seed, show)
     figures = _figures(out, scatter)
     fits = {name: model_fit(name, 0.5) for name in ("single", "paper", "tight")}
     results = {"model_fit": fits, "targets": targets(rows, scatter),
                "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
-               "rows": rows, "headline": headline(rows), "elapsed_s": time.perf_counter() - start,
+               "rows": rows, "soft_rows": soft, "headline": headline(rows), "elapsed_s": time.perf_counter() - start,
                "figures": figures}
     with open(os.path.join(out, "results.json"), "w") as handle:
         json.dump(results, handle, indent=2)
     with open(os.path.join(out, "report.md"), "w") as handle:
         handle.write(_markdown(results, quick))
     return results
+
+
+def soft_rows(obj: MeshObject, settings: dict, seed: int, show: bool) -> list[dict]:
+    """Soft contacts (torsion ``settings["torsions"]``, length units of the mesh) on ``obj``, friction
+    0.5: each of :data:`SOFT_MODELS` against the exact soft reference."""
+    rows = []
+    for fingers in settings["soft_contacts"]:
+        for torsion in settings["torsions"]:
+            if show:
+                print(f"{obj.name}, {fingers} soft contacts, torsion {torsion} ...", file=sys.stderr)
+            hard = facet_grasps(obj, fingers, settings["soft_grasps"], 0.5, 5.0, seed=seed + 7 + 100 * fingers)
+            grasps = Grasp(hard.points, hard.normals, 0.5, 5.0, 0.0, hard.torque_scale, hard.center,
+                           contact="soft", torsion=torsion)
+            exact = evaluate(grasps, "exact")
+            for name in SOFT_MODELS:
+                method, options = MODELS[name]
+                t0 = time.perf_counter()
+                fast = evaluate(grasps, method, **options)
+                rows.append({"object": "bunny" if "bunny" in obj.name.lower() else obj.name, "contacts": fingers,
+                             "torsion": torsion, "model": name, "seconds_per_grasp": (time.perf_counter() - t0) / grasps.size,
+                             **compare(fast, exact)})
+    return rows
 
 
 def headline(rows: list[dict]) -> list[dict]:
@@ -219,7 +248,23 @@ def _markdown(results: dict, quick: bool) -> str:
                                         f"{1e3 * r['exact_seconds_per_grasp']:.1f} ms"] for r in results["rows"]]))
     lines += ["", "## Figures", ""]
     lines += [f"![{name}]({file})" for name, file in results["figures"].items()]
+    lines += _soft_markdown(results)
     return "\n".join(lines) + "\n"
 
 
 __all__ = ["compare", "headline", "run_accuracy", "study_objects"]
+
+
+def _soft_markdown(results: dict) -> list[str]:
+    """The soft-contact section: every soft row against the exact soft reference."""
+    rows = results.get("soft_rows") or []
+    if not rows:
+        return []
+    head = ["object", "contacts", "torsion", "model", "exact FC", "agreement", "FP", "FN", "Pearson", "time / grasp"]
+    return ["", "## Soft contacts", "",
+            "Soft fingers (elliptic cone, torsion in the mesh's length units; the pybullet bunny is about 2.2 "
+            "units across), friction 0.5, against `method=\"exact\"` with the same soft contacts.", "",
+            markdown_table(head, [[r["object"], r["contacts"], r["torsion"], r["model"], r["exact_fc"],
+                                   _fmt(r["agreement"], True), _fmt(r["false_positive_rate"], True),
+                                   _fmt(r["false_negative_rate"], True), _fmt(r["pearson"]),
+                                   f"{1e6 * r['seconds_per_grasp']:.0f} us"] for r in rows])]

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ellipgrasp.evaluation import evaluate
+from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh import SHAPES, MeshObject, facet_grasps, mesh_object
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
 from ellipgrasp.studies.machine import machine_info
@@ -23,8 +24,11 @@ from ellipgrasp.studies.timing import format_seconds, median_seconds
 
 #: Grasps per batch and polyhedral subsample per contact count (full and quick runs).
 FULL: dict[str, Any] = {"batch": {3: 1_000_000, 4: 1_000_000, 5: 300_000}, "polyhedral": {3: 20, 4: 5, 5: 1},
-                        "stream": 10_000_000}
-QUICK: dict[str, Any] = {"batch": {3: 50_000, 4: 50_000, 5: 20_000}, "polyhedral": {3: 3, 4: 1, 5: 0}, "stream": 200_000}
+                        "stream": 10_000_000, "soft": {2: 1_000_000, 4: 1_000_000}, "soft_polyhedral": {2: 5, 4: 1}}
+QUICK: dict[str, Any] = {"batch": {3: 50_000, 4: 50_000, 5: 20_000}, "polyhedral": {3: 3, 4: 1, 5: 0}, "stream": 200_000,
+                         "soft": {2: 50_000, 4: 50_000}, "soft_polyhedral": {2: 1, 4: 0}}
+#: Torsional friction of the soft-contact rows (length units of the mesh; gamma mu_tau about 0.01 on the bunny).
+SOFT_TORSION = 0.01
 STREAM_CHUNK = 100_000
 
 
@@ -40,6 +44,29 @@ def workload_object() -> MeshObject:
 
 def _grasps(obj: MeshObject, fingers: int, count: int, seed: int):
     return facet_grasps(obj, fingers, count, SPATIAL_FRICTION, SPATIAL_MAX_FORCE, 0.0, seed)
+
+
+def _soft(grasps):
+    """The same contacts as soft fingers with torsion :data:`SOFT_TORSION`."""
+    return Grasp(grasps.points, grasps.normals, grasps.friction, grasps.max_force, grasps.min_force, grasps.torque_scale,
+                 grasps.center, contact="soft", torsion=SOFT_TORSION)
+
+
+def _soft_rows(obj, sizes: dict, seed: int, show: bool) -> dict:
+    """Soft-contact rows: verdict + d_min and verdict-only rates, force-closure share, polyhedral time."""
+    rows = {}
+    for fingers, count in sizes["soft"].items():
+        if show:
+            print(f"ellipsoid, {fingers} soft contacts, {count} grasps ...", file=sys.stderr)
+        grasps = _soft(_grasps(obj, fingers, count, seed + 10 + fingers))
+        row = {"grasps_per_second": _rate(lambda: evaluate(grasps, early_rejection=True), count),
+               "fc_only_grasps_per_second": _rate(lambda: ellipsoid_force_closure(grasps), count),
+               "force_closure_share": float(evaluate(grasps, early_rejection=True).force_closure.mean())}
+        if sizes["soft_polyhedral"][fingers]:
+            row["polyhedral_seconds_per_grasp"] = _polyhedral_seconds(grasps, fingers, sizes["soft_polyhedral"][fingers],
+                                                                      show)
+        rows[str(fingers)] = row
+    return rows
 
 
 def _rate(fn, count: int, repeats: int = 3) -> float:
@@ -122,6 +149,7 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
             poly = _polyhedral_seconds(grasps, fingers, sizes["polyhedral"][fingers], show)
             results["polyhedral_seconds_per_grasp"][key] = poly
             results["speedup_vs_polyhedral"][key] = poly * results["grasps_per_second"][key]
+    results["soft"] = {"torsion": SOFT_TORSION, "rows": _soft_rows(obj, sizes, seed, show)}
     one = _grasps(obj, 4, 1, seed + 99)[0]
     evaluate(one)
     results["single_grasp_us"] = median_seconds(lambda: evaluate(one), repeats=2001, warmup=50) * 1e6
@@ -167,6 +195,13 @@ def format_bench(results: dict) -> str:
         "",
         text_table(["contacts", "FC + d_min /s", "FC only /s", "all values /s", "FC share", "polyhedral /grasp",
                     "speed-up"], rows),
+        "",
+        f"soft contacts (torsion {results['soft']['torsion']:g}, the same workload):",
+        text_table(["contacts", "FC + d_min /s", "FC only /s", "FC share", "polyhedral /grasp"],
+                   [[key, f"{r['grasps_per_second']:,.0f}", f"{r['fc_only_grasps_per_second']:,.0f}",
+                     f"{100 * r['force_closure_share']:.1f} %",
+                     format_seconds(r["polyhedral_seconds_per_grasp"]) if "polyhedral_seconds_per_grasp" in r else "-"]
+                    for key, r in results["soft"]["rows"].items()]),
         "",
         f"single 4-contact grasp: evaluate() {results['single_grasp_us']:.1f} us median (every value of all 16 "
         f"combinations), early_rejection=True {results['single_grasp_fast_us']:.1f} us, verdict only "

@@ -1,0 +1,55 @@
+"""Parallel-jaw sampling: contacts on the surface, the closing line inside the object, widths
+within the opening, soft pads."""
+
+import numpy as np
+import pytest
+
+from ellipgrasp import evaluate
+from ellipgrasp.mesh import resolve_object
+from ellipgrasp.mesh.jaws import close_jaws, parallel_jaw_grasps
+
+
+def test_box_jaws_grip_across_with_the_contacts_on_the_faces():
+    """A 0.06 x 0.04 x 0.1 box with jaws opening 0.05: a line through the box shorter than 0.05 must
+    enter and leave through faces at most 0.05 apart, never the x faces (0.06) head-on; every
+    contact lies on the surface and the closing axis joins the contacts."""
+    obj = resolve_object("box")
+    jaws = parallel_jaw_grasps(obj, 300, max_width=0.05, torsion=0.002, seed=1)
+    half = np.array([0.03, 0.02, 0.05])
+    p = jaws.grasp.points - obj.mesh.bounds.mean(axis=0)
+    assert np.allclose(np.max(np.abs(p) / half, axis=-1), 1.0, atol=1e-9)  # on the box's surface
+    assert np.all(jaws.width <= 0.05) and np.all(jaws.width > 0.0)
+    span = jaws.grasp.points[:, 1] - jaws.grasp.points[:, 0]
+    assert np.allclose(span, jaws.width[:, None] * jaws.axis, atol=1e-12)
+    assert np.allclose(np.einsum("bd,bd->b", jaws.axis, jaws.approach), 0.0, atol=1e-12)
+    assert np.all(jaws.grasp.torsion == 0.002) and jaws.grasp.contact_count == 2
+    head_on = np.abs(jaws.axis[:, 0]) > 0.999  # along x: would need width 0.06
+    assert not np.any(head_on)
+
+
+def test_torus_closing_lines_never_cross_the_hole():
+    """Every closing segment's points lie inside the torus (major radius 0.05, minor 0.02; the mesh is
+    inscribed in the analytic torus, so inside the mesh implies (rho - R)^2 + z^2 <= r^2): jaws never
+    grip across the hole or around the outside."""
+    obj = resolve_object("torus")
+    jaws = parallel_jaw_grasps(obj, 200, max_width=0.15, seed=3)
+    a, b = jaws.grasp.points[:, 0], jaws.grasp.points[:, 1]
+    inner = np.concatenate([a + t * (b - a) for t in (0.25, 0.5, 0.75)])
+    rho = np.hypot(inner[:, 0], inner[:, 1])
+    assert np.all((rho - 0.05) ** 2 + inner[:, 2] ** 2 <= 0.02**2 * (1 + 1e-6))
+
+
+def test_jaws_starting_inside_or_missing_the_object_do_not_grip():
+    obj = resolve_object("icosphere")  # radius 0.05 about the origin
+    starts = np.array([[0.0, 0.0, 0.0], [0.0, 0.2, -0.1], [0.0, 0.0, -0.1]])
+    axes = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    rows, points, normals, width = close_jaws(obj, starts, axes, 0.2)
+    assert list(rows) == [2]  # inside: meets an exit first; offset: misses
+    assert width[0] == pytest.approx(0.1, rel=1e-3) and np.allclose(normals[0] @ [0, 0, 1.0], [1.0, -1.0], atol=1e-2)
+
+
+def test_soft_pads_make_parallel_jaw_grasps_force_closure_where_hard_ones_cannot():
+    jaws = parallel_jaw_grasps(resolve_object("capsule"), 200, max_width=0.2, torsion=0.005, seed=0)
+    assert evaluate(jaws.grasp, early_rejection=True).force_closure.any()
+    hard = jaws.grasp.with_forces()._replace(torsion=np.zeros_like(jaws.grasp.torsion))
+    assert not evaluate(hard, early_rejection=True).force_closure.any()  # two hard contacts never
