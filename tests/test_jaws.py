@@ -53,3 +53,59 @@ def test_soft_pads_make_parallel_jaw_grasps_force_closure_where_hard_ones_cannot
     assert evaluate(jaws.grasp, early_rejection=True).force_closure.any()
     hard = jaws.grasp.with_forces()._replace(torsion=np.zeros_like(jaws.grasp.torsion))
     assert not evaluate(hard, early_rejection=True).force_closure.any()  # two hard contacts never
+
+
+def test_embree_and_the_numpy_ray_caster_find_the_same_first_hits():
+    """Where Embree is installed (the rays extra), its first hits equal the brute-force ones."""
+    from ellipgrasp.mesh.sampling import embree_available, first_hits
+
+    obj = resolve_object("torus")
+    if not embree_available(obj.mesh):
+        pytest.skip("embreex (the rays extra) is not installed")
+    rng = np.random.default_rng(5)
+    origins = 0.2 * rng.normal(size=(2000, 3))
+    directions = -origins / np.linalg.norm(origins, axis=1, keepdims=True) + 0.3 * rng.normal(size=(2000, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    fast, slow = first_hits(obj.mesh, origins, directions, embree=True), first_hits(obj.mesh, origins, directions, embree=False)
+    common, i, j = np.intersect1d(fast[0], slow[0], return_indices=True)
+    assert len(common) >= 0.99 * max(len(fast[0]), len(slow[0]))  # float32 may differ on a few grazing rays
+    same_face = fast[1][i] == slow[1][j]
+    assert same_face.mean() > 0.99
+    assert np.allclose(fast[2][i][same_face], slow[2][j][same_face], rtol=1e-9, atol=1e-12)
+
+
+def test_jaw_planner_returns_distinct_force_closure_grasps_with_their_jaws():
+    from ellipgrasp.mesh.jaw_planning import JawOptions, plan_jaw_grasps
+
+    obj = resolve_object("capsule")
+    result = plan_jaw_grasps(obj, JawOptions(max_width=0.2, rounds=3, top=3, check=False, batch=1024, seed=2))
+    assert result.rounds == 3 and len(result.grasps) == 3
+    qualities = [p.quality for p in result.grasps]
+    assert qualities == sorted(qualities, reverse=True) and all(p.force_closure for p in result.grasps)
+    for p in result.grasps:
+        a, b = p.grasp.points
+        assert p.jaw["width"] == pytest.approx(np.linalg.norm(b - a), rel=1e-9) and p.jaw["width"] <= 0.2
+        assert np.allclose(np.cross(b - a, p.jaw["axis"]), 0.0, atol=1e-9)
+        assert float(evaluate(p.grasp).quality) == pytest.approx(p.quality, rel=1e-12)
+    with pytest.raises(ValueError, match="max_width"):
+        JawOptions(max_width=-1.0)
+
+
+def test_command_line_plans_parallel_jaw_grasps(tmp_path, capsys):
+    import json
+
+    from ellipgrasp.cli import main
+
+    assert main(["plan", "capsule", "--gripper", "parallel", "--max-width", "0.2", "--pad-torsion", "0.004",
+                 "--rounds", "2", "--top", "2", "--no-check", "--format", "json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["settings"]["gripper"] == "parallel" and len(out["grasps"]) == 2
+    assert all(g["contact"] == "soft" and g["torsion"] == 0.004 and g["jaw"]["width"] <= 0.2 for g in out["grasps"])
+    path = tmp_path / "jaws.json"
+    path.write_text(json.dumps(out))
+    assert main(["evaluate", str(path), "--method", "exact"]) == 0  # a plan's output is a grasps file
+    capsys.readouterr()
+    assert main(["plan", "capsule", "--gripper", "parallel", "--fingers", "3"]) == 2
+    assert "--fingers is an option of --gripper fingertips" in capsys.readouterr().err
+    assert main(["plan", "capsule", "--max-width", "0.1"]) == 2
+    assert "--max-width is an option of --gripper parallel" in capsys.readouterr().err

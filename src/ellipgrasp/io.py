@@ -29,7 +29,7 @@ from ellipgrasp.grasp import Grasp
 GRASP_KEYS = ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "tangents",
               "contact", "torsion")
 #: Result keys that ``ellipgrasp plan --format json`` writes beside a grasp; read and ignored.
-RESULT_KEYS = ("force_closure", "quality", "polyhedral_epsilon")
+RESULT_KEYS = ("force_closure", "quality", "polyhedral_epsilon", "jaw")
 #: Keys that ``ellipgrasp plan --format json`` writes beside ``grasps``; read and ignored.
 PLAN_KEYS = ("mesh", "units", "settings", "search")
 #: Deepest list nesting of one value (batch dimensions, contacts, coordinates).
@@ -231,7 +231,7 @@ def grasp_record(grasp: Grasp, name: str | None = None, **results: Any) -> dict[
         record["contact"] = "soft" if np.all(soft) else ["soft" if s else "hard" for s in soft]
         record["torsion"] = _compact(grasp.torsion)
     for key, value in results.items():
-        record[key] = value if value is None or isinstance(value, bool) else float(value)
+        record[key] = value if value is None or isinstance(value, (bool, dict)) else float(value)
     return record
 
 

@@ -102,9 +102,7 @@ def plan_command(args: argparse.Namespace) -> int:
     from ellipgrasp.mesh.planning import plan_grasps
 
     obj = resolve_object(args.mesh)
-    result = plan_grasps(obj, fingers=args.fingers, top=args.top, time_budget=args.time_budget, friction=args.friction,
-                         max_force=args.max_force, cone=args.cone, seed=args.seed, check=not args.no_check,
-                         sides=args.sides, reach=None if args.anywhere else args.reach, rounds=args.rounds)
+    result = _plan(obj, args, plan_grasps)
     search = {"seconds": result.seconds, "grasps_scored": result.evaluated, "rounds": result.rounds,
               "restarts": result.settings["restarts"], "check_seconds": result.check_seconds,
               "kernel_load_seconds": result.settings["kernel_load_seconds"]}
@@ -118,14 +116,39 @@ def plan_command(args: argparse.Namespace) -> int:
           f"{result.evaluated:,} grasps scored in {result.rounds} refinement rounds"
           + ("" if args.no_check else f"; polyhedral check {result.check_seconds:.2f} s"))
     rows = [[rank + 1, p.force_closure, p.quality, "-" if p.polyhedral_epsilon is None else p.polyhedral_epsilon]
-            for rank, p in enumerate(result.grasps)]
-    print(text_table(["grasp", "force closure", "quality (d_min)", f"polyhedral epsilon ({args.sides} sides)"], rows))
+            + ([] if p.jaw is None else [p.jaw["width"]]) for rank, p in enumerate(result.grasps)]
+    print(text_table(["grasp", "force closure", "quality (d_min)", f"polyhedral epsilon ({args.sides} sides)"]
+                     + (["jaw width"] if args.gripper == "parallel" else []), rows))
     for rank, p in enumerate(result.grasps):
         print(f"grasp {rank + 1}:")
         print(text_table(["contact", "point", "inward normal"],
                          [[i + 1, " ".join(f"{x:+.4f}" for x in p.grasp.points[i]),
                            " ".join(f"{x:+.4f}" for x in p.grasp.normals[i])] for i in range(p.grasp.contact_count)]))
     return 0
+
+
+def _plan(obj, args: argparse.Namespace, plan_grasps):
+    """The fingertip planner, or with ``--gripper parallel`` the parallel-jaw one (soft pads)."""
+    torsion = 0.005 if args.pad_torsion_given is None else args.pad_torsion_given
+    if args.gripper == "parallel":
+        from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps
+
+        given = [flag for flag, value in (("--fingers", args.fingers), ("--reach", args.reach)) if value is not None]
+        if given or args.anywhere:
+            raise ValueError(f"{(given or ['--anywhere'])[0]} is an option of --gripper fingertips; a parallel jaw has "
+                             "two pads where it closes (set --max-width and --pad-torsion).")
+        width = float(np.max(obj.mesh.extents)) if args.max_width is None else args.max_width
+        return plan_jaw_grasps(obj, max_width=width, torsion=torsion, friction=args.friction,
+                               max_force=args.max_force, top=args.top, time_budget=args.time_budget, rounds=args.rounds,
+                               cone=args.cone, check=not args.no_check, sides=args.sides, seed=args.seed)
+    given = [flag for flag, value in (("--max-width", args.max_width), ("--pad-torsion", args.pad_torsion_given))
+             if value is not None]
+    if given:
+        raise ValueError(f"{given[0]} is an option of --gripper parallel.")
+    return plan_grasps(obj, fingers=4 if args.fingers is None else args.fingers, top=args.top,
+                       time_budget=args.time_budget, friction=args.friction, max_force=args.max_force, cone=args.cone,
+                       seed=args.seed, check=not args.no_check, sides=args.sides,
+                       reach=None if args.anywhere else (0.01 if args.reach is None else args.reach), rounds=args.rounds)
 
 
 def _check_output(option: str, path: str, formats: Collection[str] | None = None) -> None:

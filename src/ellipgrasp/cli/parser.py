@@ -145,7 +145,14 @@ def _evaluate_parser(ev: argparse.ArgumentParser) -> None:
 def _plan_parser(plan: argparse.ArgumentParser) -> None:
     plan.add_argument("mesh", help="mesh file (OBJ, STL, PLY, GLB, ...), 'bunny', or a built-in shape: "
                                    + ", ".join(SHAPE_NAMES))
-    plan.add_argument("--fingers", type=integer(2, MAX_FINGERS), default=4, help=f"contacts per grasp, 2 to {MAX_FINGERS}")
+    plan.add_argument("--gripper", choices=("fingertips", "parallel"), default="fingertips",
+                      help="fingertips (point contacts, the default) or a parallel jaw with soft pads")
+    plan.add_argument("--fingers", type=integer(2, MAX_FINGERS), default=None,
+                      help=f"contacts per grasp, 2 to {MAX_FINGERS} (fingertips; default 4)")
+    plan.add_argument("--max-width", type=positive_number(), default=None,
+                      help="the parallel jaw's opening, length units (default: the object's largest extent)")
+    plan.add_argument("--pad-torsion", type=positive_number(zero=True), default=None, dest="pad_torsion_given",
+                      help="the pads' torsional friction mu_tau, length units (parallel; default 0.005)")
     plan.add_argument("--top", type=_COUNT, default=5, help="how many grasps to list (default 5)")
     plan.add_argument("--time-budget", type=positive_number(), default=0.5, help="seconds of search (default 0.5)")
     plan.add_argument("--friction", type=positive_number(), default=0.5)
@@ -153,8 +160,8 @@ def _plan_parser(plan: argparse.ArgumentParser) -> None:
     plan.add_argument("--cone", choices=CONE_NAMES, default="paper", help="ellipsoid cone model")
     plan.add_argument("--sides", type=_SIDES, default=6, help=f"pyramid sides of the polyhedral check, 3 to {MAX_SIDES}")
     plan.add_argument("--no-check", action="store_true", help="skip the polyhedral epsilon of the chosen grasps")
-    plan.add_argument("--reach", type=positive_number(zero=True), default=0.01,
-                      help="contacts within this share of the object's size of its convex hull (default 0.01)")
+    plan.add_argument("--reach", type=positive_number(zero=True), default=None,
+                      help="contacts within this share of the object's size of its convex hull (fingertips; default 0.01)")
     plan.add_argument("--anywhere", action="store_true", help="contacts anywhere on the surface (no --reach)")
     plan.add_argument("--rounds", type=_COUNT, default=None,
                       help="exactly this many refinement rounds instead of the time budget (reproducible)")

@@ -85,14 +85,15 @@ def _perpendicular(axes: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 def parallel_jaw_grasps(obj: MeshObject, count: int, max_width: float, friction: float = 0.5, max_force: float = 5.0,
-                        torsion: float = 0.005, seed: int | None = 0, spread: float = 0.3,
+                        torsion: float = 0.005, seed: int | np.random.Generator | None = 0, spread: float = 0.3,
                         max_rounds: int = 50) -> JawGrasps:
     """``count`` parallel-jaw grasps of ``obj`` whose jaws open at most ``max_width`` (length units).
 
     Each candidate closes along a surface point's inward normal tilted by up to ``spread`` (a share
     of the normal, Gaussian) from just outside that point; candidates that do not grip
     (:func:`close_jaws`) are dropped and more are drawn, at most ``max_rounds`` times. The pads are
-    soft contacts with the given friction, max force and ``torsion``.
+    soft contacts with the given friction, max force and ``torsion``. ``seed``: an integer, None or a
+    numpy Generator (drawn from, for a caller's stream).
     """
     count = require_positive_int(count, "count", maximum=MAX_SAMPLED_GRASPS)
     max_width = require_positive_float(max_width, "max_width", "length")
@@ -100,7 +101,7 @@ def parallel_jaw_grasps(obj: MeshObject, count: int, max_width: float, friction:
     max_force = require_positive_float(max_force, "max_force")
     if not np.isfinite(torsion) or torsion < 0.0:
         raise ValueError(f"torsion must be a finite number >= 0 (length units); got {torsion!r}.")
-    rng = np.random.default_rng(require_seed(seed, allow_none=True))
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(require_seed(seed, allow_none=True))
     parts: list[tuple] = []
     have = 0
     offset = 1e-3 * float(np.max(obj.mesh.extents))

@@ -41,12 +41,16 @@ class PlannedGrasp:
     force_closure: bool
     quality: float
     polyhedral_epsilon: float | None = None
+    jaw: dict | None = None  # parallel-jaw grasps: centre, axis, width, approach, max_width
 
     def to_dict(self) -> dict:
         """The JSON form (:func:`ellipgrasp.io.grasp_record`): the grasp, its verdict, quality and
         polyhedral_epsilon; a grasps file that ``ellipgrasp evaluate`` and ``show`` read."""
-        return grasp_record(self.grasp, force_closure=bool(self.force_closure), quality=self.quality,
-                            polyhedral_epsilon=self.polyhedral_epsilon)
+        results: dict[str, Any] = {"force_closure": bool(self.force_closure), "quality": self.quality,
+                                   "polyhedral_epsilon": self.polyhedral_epsilon}
+        if self.jaw is not None:
+            results["jaw"] = self.jaw
+        return grasp_record(self.grasp, None, **results)
 
 
 @dataclass(frozen=True)

@@ -98,11 +98,31 @@ def surface_grasps(obj: MeshObject, fingers: int, count: int, friction: float = 
                  obj.center)
 
 
-def first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, chunk: int = 4_000_000):
-    """Nearest ray-triangle hits (Moller-Trumbore, vectorised over rays and faces, no spatial index).
+def embree_available(mesh: trimesh.Trimesh) -> bool:
+    """Whether trimesh casts rays on ``mesh`` with Intel Embree (the ``rays`` extra: embreex)."""
+    try:
+        return type(mesh.ray).__module__.endswith("ray_pyembree")
+    except Exception:  # trimesh's fallback intersector needs rtree, which we do not require
+        return False
+
+
+def first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, chunk: int = 4_000_000,
+               embree: bool | None = None):
+    """Nearest ray-triangle hits: by Embree where it is installed (the ``rays`` extra; about 0.3 us a
+    ray), else by Moller-Trumbore vectorised over rays and faces (no spatial index; about 0.5 ms a
+    ray on a 900-face mesh). ``embree``: force one or the other (None: Embree where available).
 
     Returns ray indices (k,), face indices (k,) and distances (k,) of the rays that hit.
     """
+    if embree or (embree is None and embree_available(mesh)):
+        face = np.asarray(mesh.ray.intersects_first(origins, directions))
+        rays = np.flatnonzero(face >= 0)
+        # the distance in float64 from the face's plane (Embree's own is float32)
+        normal = mesh.face_normals[face[rays]]
+        along = np.einsum("kd,kd->k", directions[rays], normal)
+        t = np.einsum("kd,kd->k", mesh.triangles[face[rays], 0] - origins[rays], normal) / along
+        ok = np.isfinite(t) & (t > 0.0)
+        return rays[ok], face[rays][ok], t[ok]
     tri = mesh.triangles  # (F, 3, 3)
     v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
     rows = max(1, chunk // len(tri))
