@@ -109,3 +109,33 @@ def test_command_line_plans_parallel_jaw_grasps(tmp_path, capsys):
     assert "--fingers is an option of --gripper fingertips" in capsys.readouterr().err
     assert main(["plan", "capsule", "--max-width", "0.1"]) == 2
     assert "--max-width is an option of --gripper parallel" in capsys.readouterr().err
+
+
+def test_show_draws_the_jaws_of_a_parallel_jaw_plan(tmp_path, capsys):
+    """The plan's jaw goes through the file to the scene: two boxes, each with a face through its contact
+    and lying outside the gap between the contacts."""
+    import json
+
+    from ellipgrasp.cli import main
+    from ellipgrasp.viz.scene import grasp_scene
+
+    plan = tmp_path / "jaws.json"
+    assert main(["plan", "capsule", "--gripper", "parallel", "--rounds", "1", "--top", "1", "--no-check",
+                 "--format", "json"]) == 0
+    plan.write_text(capsys.readouterr().out)
+    assert main(["show", "capsule", "--grasp", str(plan), "--png", str(tmp_path / "jaws.png")]) == 0
+    assert (tmp_path / "jaws.png").stat().st_size > 10_000
+    item = json.loads(plan.read_text())["grasps"][0]
+    from ellipgrasp.io import grasps_from_data
+
+    (_, grasp), = grasps_from_data(item)
+    scene = grasp_scene(resolve_object("capsule"), grasp, jaw=item["jaw"])
+    assert len(scene.jaws) == 2
+    axis = np.asarray(item["jaw"]["axis"])
+    for (vertices, _), contact, outward in zip(scene.jaws, grasp.points, (-1.0, 1.0)):
+        along = (vertices - contact) @ axis * outward  # distance beyond the contact, away from the other pad
+        assert along.min() == pytest.approx(0.0, abs=1e-12) and along.max() > 0.0
+    item["jaw"]["axis"] = [0.0, 0.0, 0.0]
+    plan.write_text(json.dumps(item))
+    assert main(["show", "capsule", "--grasp", str(plan), "--png", str(tmp_path / "bad.png")]) == 2
+    assert "jaw 'axis' and 'approach' must be non-zero" in capsys.readouterr().err

@@ -151,6 +151,26 @@ def _plan(obj, args: argparse.Namespace, plan_grasps):
                        reach=None if args.anywhere else (0.01 if args.reach is None else args.reach), rounds=args.rounds)
 
 
+def _jaw_of(path: str, index: int) -> dict | None:
+    """The ``jaw`` object of grasp ``index`` in a grasps file (written by ``plan --gripper parallel``),
+    or None; the file has already been read and checked by :func:`read_grasps`."""
+    with open(path, "rb") as handle:
+        data = json.loads(handle.read().decode("utf-8-sig"))
+    items = data["grasps"] if isinstance(data, dict) and "grasps" in data else [data]
+    jaw = items[index].get("jaw") if isinstance(items[index], dict) else None
+    if jaw is None:
+        return None
+    try:
+        axis, approach = (np.asarray(jaw[key], dtype=float) for key in ("axis", "approach"))
+    except (TypeError, KeyError, ValueError):
+        raise ValueError(f"{os.path.basename(path)}: grasp {index}: jaw must hold 'axis' and 'approach' vectors.") from None
+    if (axis.shape != (3,) or approach.shape != (3,) or not (np.all(np.isfinite(axis)) and np.all(np.isfinite(approach)))
+            or np.linalg.norm(axis) == 0.0 or np.linalg.norm(approach) == 0.0):
+        raise ValueError(f"{os.path.basename(path)}: grasp {index}: jaw 'axis' and 'approach' must be non-zero "
+                         "vectors of 3 finite numbers.")
+    return {"axis": axis / np.linalg.norm(axis), "approach": approach / np.linalg.norm(approach)}
+
+
 def _check_output(option: str, path: str, formats: Collection[str] | None = None) -> None:
     """ValueError naming ``option`` unless ``path`` can be a new file (its folder exists), checked
     before the work; ``formats``: the extensions allowed (none: the default format)."""
@@ -193,7 +213,7 @@ def show_command(args: argparse.Namespace) -> int:
     if grasp.batch_shape != () or grasp.dim != 3:
         raise ValueError(f"grasp must be one spatial grasp; {name} in {args.grasp} has batch shape {grasp.batch_shape} "
                          f"and {grasp.dim}-D contacts.")
-    scene = grasp_scene(obj, grasp, args.cone, args.sides)
+    scene = grasp_scene(obj, grasp, args.cone, args.sides, jaw=_jaw_of(args.grasp, args.index - 1))
     if args.out is not None:
         from ellipgrasp.viz.page import write_scene_page
 

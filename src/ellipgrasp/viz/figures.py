@@ -207,6 +207,8 @@ def grasp_figure(scene):
     for items in scene.ellipsoids:
         for ell in items:
             _surface(ax, ell, "tab:red", 0.25)
+    for jaw in scene.jaws or []:
+        _surface(ax, jaw, "dimgray", 0.6, edge=True)
     ax.scatter(*scene.points.T, color="black", s=25, depthshade=False)
     every = np.vstack([scene.mesh[0]] + [c[0] for c in scene.cones])
     _equal_limits(ax, every)

@@ -42,6 +42,8 @@ def scene_figure(scene: GraspScene):
                                name="contacts"), row=1, col=1)
     for i, cone in enumerate(scene.cones):
         fig.add_trace(_mesh_trace(go, cone, "royalblue", 0.5, "friction cones", legend=i == 0), row=1, col=1)
+    for i, jaw in enumerate(scene.jaws or []):
+        fig.add_trace(_mesh_trace(go, jaw, "dimgray", 0.7, "jaws", legend=i == 0), row=1, col=1)
     for i, items in enumerate(scene.ellipsoids):
         for k, ell in enumerate(items):
             fig.add_trace(_mesh_trace(go, ell, "crimson", 0.2, "cone-model ellipsoids", legend=i == 0 and k == 0),

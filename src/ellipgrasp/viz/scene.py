@@ -43,6 +43,7 @@ class GraspScene:
     force_closure: bool
     quality: float
     title: str
+    jaws: list | None = None  # parallel-jaw grasps: the two jaws (pad and finger) as surfaces
 
 
 def cone_surface(apex: np.ndarray, axis: np.ndarray, half_angle: float, length: float, sections: int = 32) -> Surface:
@@ -81,6 +82,30 @@ def ellipsoid_surface(center: np.ndarray, shape: np.ndarray, rings: int = 12, se
     return center + unit @ root.T, np.array(faces)
 
 
+def box_surface(center: np.ndarray, axes: np.ndarray, half: np.ndarray) -> Surface:
+    """A box: centre (3,), unit axes (3, 3) as rows, half-extents (3,) along them."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    vertices = center + (signs * half) @ axes
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],
+                      [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    return vertices, faces
+
+
+def jaw_surfaces(points: np.ndarray, jaw: dict, size: float) -> list:
+    """The two jaws of a parallel-jaw grasp as boxes: each a pad whose inner face lies on its contact
+    (points (2, 3), A then B) and a finger reaching back against the approach direction; ``jaw``
+    holds the unit ``axis`` (A towards B) and ``approach``; ``size`` scales them (length units)."""
+    axis, approach = np.asarray(jaw["axis"], dtype=float), np.asarray(jaw["approach"], dtype=float)
+    side = np.cross(axis, approach)
+    frame = np.stack([axis, approach, side])
+    thickness, reach, breadth = 0.06 * size, 0.6 * size, 0.12 * size
+    jaws = []
+    for contact, outward in ((points[0], -1.0), (points[1], 1.0)):
+        center = contact + outward * 0.5 * thickness * axis - (0.5 * reach - 0.5 * breadth) * approach
+        jaws.append(box_surface(center, frame, np.array([0.5 * thickness, 0.5 * reach, 0.5 * breadth])))
+    return jaws
+
+
 def hull_surface(points: np.ndarray) -> Surface | None:
     """Convex hull of (N, 3) points as a surface; None when the points are flat (no volume)."""
     try:
@@ -91,7 +116,7 @@ def hull_surface(points: np.ndarray) -> Surface | None:
 
 
 def grasp_scene(obj: MeshObject, grasp: Grasp, cone="paper", sides: int = 6, length: float | None = None,
-                samples: int = 20000) -> GraspScene:
+                samples: int = 20000, jaw: dict | None = None) -> GraspScene:
     """The picture of one spatial grasp on ``obj``.
 
     Parameters
@@ -102,6 +127,8 @@ def grasp_scene(obj: MeshObject, grasp: Grasp, cone="paper", sides: int = 6, len
     sides : pyramid sides of the polyhedral GWS.
     length : slant height of the drawn cones (length units); default 15 % of the mesh's largest extent.
     samples : boundary points of the ellipsoid common set.
+    jaw : a parallel-jaw grasp's jaw (``axis``, ``approach``; as ``ellipgrasp plan --gripper parallel``
+        writes it) to draw the jaws as well (two contacts).
     """
     if not isinstance(grasp, Grasp) or grasp.batch_shape != () or grasp.dim != 3:
         raise ValueError("grasp must be a single spatial Grasp (batch shape (), 3-D contacts).")
@@ -128,8 +155,12 @@ def grasp_scene(obj: MeshObject, grasp: Grasp, cone="paper", sides: int = 6, len
         spaces.append(space)
     verdict = "force closure" if bool(result.force_closure) else "not force closure"
     title = f"{obj.name}: {m} contacts, {verdict}, d_min {float(result.quality):.4g} (ellipsoid, {cone.name} model)"
+    if jaw is not None and m != 2:
+        raise ValueError(f"jaw applies to two-contact grasps (a parallel jaw's pads); got {m} contacts.")
+    jaws = None if jaw is None else jaw_surfaces(grasp.points, jaw, length)
     return GraspScene(mesh, grasp.points, grasp.normals, cones, ellipsoids, spaces[0], spaces[1],
-                      bool(result.force_closure), float(result.quality), title)
+                      bool(result.force_closure), float(result.quality), title, jaws)
 
 
-__all__ = ["GraspScene", "cone_surface", "ellipsoid_surface", "grasp_scene", "hull_surface"]
+__all__ = ["GraspScene", "box_surface", "cone_surface", "ellipsoid_surface", "grasp_scene", "hull_surface",
+           "jaw_surfaces"]
