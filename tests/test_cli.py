@@ -251,7 +251,7 @@ def test_show_write_failure_names_the_option(tmp_path, capsys, monkeypatch):
     def refuse(path, scene):
         raise PermissionError(errno.EACCES, "Permission denied", path)
 
-    monkeypatch.setattr(ellipgrasp.viz.scene, "grasp_scene", lambda *args: None)
+    monkeypatch.setattr(ellipgrasp.viz.scene, "grasp_scene", lambda *args, **kwargs: None)
     monkeypatch.setattr(ellipgrasp.viz.page, "write_scene_page", refuse)
     grasp = tmp_path / "one.json"
     grasp.write_text('{"points": [[0, 0, 0.05], [0, 0, -0.05], [0.05, 0, 0]], "normals": [[0, 0, -1], [0, 0, 1], '
