@@ -89,6 +89,8 @@ def test_jaw_planner_returns_distinct_force_closure_grasps_with_their_jaws():
         assert float(evaluate(p.grasp).quality) == pytest.approx(p.quality, rel=1e-12)
     with pytest.raises(ValueError, match="max_width"):
         JawOptions(max_width=-1.0)
+    with pytest.raises(ValueError, match="'fingers' is not a parallel-jaw planner option"):
+        plan_jaw_grasps(obj, max_width=0.2, fingers=3)
 
 
 def test_command_line_plans_parallel_jaw_grasps(tmp_path, capsys):

@@ -7,6 +7,7 @@ contact force f at p is ``[f, torque_scale * (p x f)]``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -197,9 +198,10 @@ class Grasp:
         """(..., m) bool: the contacts that transmit a torsional moment (``torsion > 0``)."""
         return self.torsion > 0.0
 
-    @property
+    @functools.cached_property
     def has_soft_contacts(self) -> bool:
-        """Whether any contact of the batch is soft (``torsion > 0``)."""
+        """Whether any contact of the batch is soft (``torsion > 0``); computed once per Grasp (the
+        methods ask several times per evaluation)."""
         return bool(np.any(self.torsion > 0.0))
 
     def with_forces(self, max_force: Any = None, min_force: Any = None) -> Grasp:

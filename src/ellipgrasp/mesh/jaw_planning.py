@@ -5,7 +5,7 @@ number of rounds)."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -113,8 +113,11 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
     ``parents x children`` refinements of the best so far; returned grasps are distinct (no two
     with both contacts within 5 % of the object's size) and carry their jaw (centre, axis, width,
     approach) in ``PlannedGrasp.jaw``."""
-    opts = options if options is not None and not settings else JawOptions(**{**(options.__dict__ if options else {}),
-                                                                             **settings})
+    unknown = sorted(set(settings) - {f.name for f in fields(JawOptions)})
+    if unknown:
+        raise ValueError(f"{unknown[0]!r} is not a parallel-jaw planner option; expected some of "
+                         f"{', '.join(f.name for f in fields(JawOptions))}.")
+    opts = JawOptions(**settings) if options is None else replace(options, **settings)
     rng = np.random.default_rng(opts.seed)
     radius = 0.05 * float(np.max(obj.mesh.extents))
     evaluate_ellipsoid(parallel_jaw_grasps(obj, 64, opts.max_width, seed=0).grasp, opts.cone, early_rejection=True)
