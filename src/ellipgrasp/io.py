@@ -188,6 +188,12 @@ def _decode(raw: bytes, path: str) -> Any:
 
 def read_grasps(path: str | os.PathLike) -> list[tuple[str, Grasp]]:
     """Read named grasps from a JSON file (format in this module's docstring)."""
+    return read_grasp_items(path)[0]
+
+
+def read_grasp_items(path: str | os.PathLike) -> tuple[list[tuple[str, Grasp]], list[Any]]:
+    """:func:`read_grasps` and the decoded grasp objects of the file, in the same order (for the
+    keys beside a grasp that the reader ignores, such as a plan's ``jaw``)."""
     path = os.fspath(path)
     try:
         size = os.path.getsize(path)
@@ -197,7 +203,9 @@ def read_grasps(path: str | os.PathLike) -> list[tuple[str, Grasp]]:
             raw = handle.read()
     except OSError as error:
         raise ValueError(f"grasps file {path!r} cannot be read: {error.strerror or error}.") from None
-    return grasps_from_data(_decode(raw, path), os.path.basename(path))
+    data = _decode(raw, path)
+    grasps = grasps_from_data(data, os.path.basename(path))
+    return grasps, _unpack(data, os.path.basename(path))[1]
 
 
 # ---------------------------------------------------------------------- writing

@@ -8,11 +8,12 @@ import argparse
 import json
 import os
 from collections.abc import Callable, Collection
+from typing import Any
 
 import numpy as np
 
 from ellipgrasp.evaluation import evaluate
-from ellipgrasp.io import grasps_document, read_grasps
+from ellipgrasp.io import grasps_document, read_grasp_items, read_grasps
 from ellipgrasp.studies.tables import text_table
 
 
@@ -151,13 +152,10 @@ def _plan(obj, args: argparse.Namespace, plan_grasps):
                        reach=None if args.anywhere else (0.01 if args.reach is None else args.reach), rounds=args.rounds)
 
 
-def _jaw_of(path: str, index: int) -> dict | None:
-    """The ``jaw`` object of grasp ``index`` in a grasps file (written by ``plan --gripper parallel``),
-    or None; the file has already been read and checked by :func:`read_grasps`."""
-    with open(path, "rb") as handle:
-        data = json.loads(handle.read().decode("utf-8-sig"))
-    items = data["grasps"] if isinstance(data, dict) and "grasps" in data else [data]
-    jaw = items[index].get("jaw") if isinstance(items[index], dict) else None
+def _jaw_of(item: Any, path: str, index: int) -> dict | None:
+    """The checked ``jaw`` object of a decoded grasp object (``plan --gripper parallel`` writes one),
+    or None; ``path`` and ``index`` name it in errors."""
+    jaw = item.get("jaw") if isinstance(item, dict) else None
     if jaw is None:
         return None
     try:
@@ -206,14 +204,14 @@ def show_command(args: argparse.Namespace) -> int:
 
         _check_output("--png", args.png, FigureCanvasBase.get_supported_filetypes())
     obj = resolve_object(args.mesh)
-    grasps = read_grasps(args.grasp)
+    grasps, items = read_grasp_items(args.grasp)
     if not 1 <= args.index <= len(grasps):
         raise ValueError(f"index must be between 1 and {len(grasps)} (the grasps in {args.grasp}); got {args.index}.")
     name, grasp = grasps[args.index - 1]
     if grasp.batch_shape != () or grasp.dim != 3:
         raise ValueError(f"grasp must be one spatial grasp; {name} in {args.grasp} has batch shape {grasp.batch_shape} "
                          f"and {grasp.dim}-D contacts.")
-    scene = grasp_scene(obj, grasp, args.cone, args.sides, jaw=_jaw_of(args.grasp, args.index - 1))
+    scene = grasp_scene(obj, grasp, args.cone, args.sides, jaw=_jaw_of(items[args.index - 1], args.grasp, args.index - 1))
     if args.out is not None:
         from ellipgrasp.viz.page import write_scene_page
 
