@@ -140,3 +140,56 @@ def test_kernels_agree_with_the_reference_on_nearly_flat_grasps():
             np.testing.assert_allclose(a.d_min, b.d_min, rtol=1e-6, atol=1e-9)
             if m == 2:
                 assert not np.any(a.force_closure)  # two hard contacts: never force closure
+
+
+@pytest.mark.parametrize("shape, sampler", [("box", "facet"), ("cylinder", "antipodal"), ("box", "antipodal")])
+def test_symmetric_objects_need_no_reference_and_match_it(shape, sampler):
+    """Box facets and antipodal grasps of symmetric shapes: combinations centred on the origin (c = 0)
+    and confocal roots at the pole are frequent there. The lane kernels settle all of them (no grasp
+    left to the numpy reference) and agree with the reference: same verdicts, d_min to 1e-9."""
+    from ellipgrasp.mesh import SHAPES, mesh_object
+    from ellipgrasp.mesh.sampling import antipodal_grasps
+    from ellipgrasp.methods.compiled import COUNTS, reference_share
+
+    obj = mesh_object(SHAPES[shape](), shape)
+    sample = facet_grasps if sampler == "facet" else antipodal_grasps
+    g = sample(obj, 4, 3000, 0.5, 1.0, 0.0, 3)
+    before = dict(COUNTS)
+    fast = evaluate(g, early_rejection=True, kernel="numba")
+    verdict = ellipsoid_force_closure(g)
+    assert reference_share(before) == 0.0
+    slow = evaluate(g, early_rejection=True, kernel="numpy")
+    np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
+    np.testing.assert_array_equal(verdict, slow.force_closure)
+    np.testing.assert_allclose(fast.quality, slow.quality, rtol=1e-9, atol=1e-12)
+
+
+def test_confocal_root_at_the_pole_by_deflation():
+    """A diagonal ellipsoid S = diag(l) (its own tridiagonal form) whose centre has no component along
+    the smallest axis: no confocal root on the branch, d2 along that axis, sqrt(l1 (m - e)) in closed
+    form; with a small component the root sits next to the pole, and d2 equals the value from the
+    secular equation solved independently (scipy's brentq in the gap x = l1 - s)."""
+    from scipy.optimize import brentq
+
+    from ellipgrasp.methods._kernels.pole import centre_distance, near_pole_d2
+
+    lam = np.array([0.05, 0.3, 0.7, 1.1, 1.6, 2.4])
+    level = 4.0
+    for g1 in (0.0, 1e-9, 1e-5, 1e-3):
+        c = np.array([g1, 0.2, -0.3, 0.25, 0.1, -0.4])
+        e = float(np.sum(c * c / lam))
+        d2 = near_pole_d2(lam.copy(), np.zeros(6), c, level)
+        if g1 == 0.0:
+            expected = np.sqrt(lam[0] * (level - e))
+        else:
+            def gap(x):
+                return g1 * g1 / x + np.sum(c[1:] ** 2 / (lam[1:] - lam[0] + x)) - level
+
+            x = brentq(gap, 1e-300, 10.0, xtol=1e-300, rtol=1e-15)
+            u = c / (lam - lam[0] + x)
+            u /= np.linalg.norm(u)
+            a, b = np.sum(u * u / lam), np.sum(c / lam * u)
+            expected = (np.sqrt(b * b + a * (level - e)) - b) / a
+        assert d2 == pytest.approx(expected, rel=1e-9)
+    S = np.diag(lam)
+    assert centre_distance(S, level) == pytest.approx(np.sqrt(level * lam[0]), rel=1e-12)

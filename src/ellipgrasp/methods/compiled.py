@@ -23,6 +23,26 @@ FULL_ROWS = ("force_closure", "d_min", "d1", "d2", "distance")
 PER_ROWS = ("e", "d1", "d2", "distance")
 
 
+#: Grasps the compiled kernels evaluated and the ones among them they left to the numpy reference
+#: (nearly singular matrices, unsettled roots), counted since the process started (``ellipgrasp bench``
+#: reports the share; :func:`reference_share` reads it).
+COUNTS = {"grasps": 0, "deferred": 0}
+
+
+def count_deferred(grasps: int, deferred: int) -> None:
+    """Add one kernel run's grasps and deferred grasps to :data:`COUNTS`."""
+    COUNTS["grasps"] += int(grasps)
+    COUNTS["deferred"] += int(deferred)
+
+
+def reference_share(since: dict | None = None) -> float:
+    """Share of the kernels' grasps left to the numpy reference since ``since`` (a copy of
+    :data:`COUNTS` taken earlier; None: since the process started)."""
+    grasps = COUNTS["grasps"] - (since["grasps"] if since else 0)
+    deferred = COUNTS["deferred"] - (since["deferred"] if since else 0)
+    return deferred / grasps if grasps else 0.0
+
+
 FLAT_NAMES = ("points", "normals", "center", "torque_scale", "friction", "max_force", "min_force", "torsion")
 
 
@@ -57,6 +77,7 @@ def compiled_arrays(grasp: Grasp, cone: EllipsoidCone, space: Space, combos: np.
     (6, B) [fc, d_min, d1, d2, distance, status] and per (4, B, J) [e, d1, d2, distance]."""
     res, per, flagged = _kernels.run(combos, _kernels.SUMMARY if early else _kernels.FULL,
                                      **kernel_inputs(grasp, cone, space))
+    count_deferred(res.shape[1], flagged)
     if flagged:  # (nearly) singular matrices or unsettled roots: the reference decides
         redo = np.flatnonzero(res[-1] == 1.0)
         ref_per = reference_arrays(grasp.reshape(-1)[redo], cone, space, "exact", combos)
@@ -104,6 +125,7 @@ def screening_scores(points: np.ndarray, normals: np.ndarray, center: np.ndarray
               frozen(per_contact[2]), frozen(per_contact[2]))  # no min force, hard contacts (torsion 0)
     res, _, flagged = _kernels.run(combinations(m, cone.count), _kernels.SUMMARY, arrays=arrays, cone=cone,
                                    floor=floor)
+    count_deferred(B, flagged)
     quality, verdict = res[1], res[0] == 1.0
     if flagged:
         deferred = res[2] == 1.0

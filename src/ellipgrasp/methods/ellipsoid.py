@@ -22,7 +22,7 @@ from ellipgrasp.methods import _kernels
 from ellipgrasp.methods._measures import eigen_terms
 from ellipgrasp.methods._scaling import search_scalings
 from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
-from ellipgrasp.methods.compiled import PER_ROWS, compiled_arrays, kernel_inputs
+from ellipgrasp.methods.compiled import PER_ROWS, compiled_arrays, count_deferred, kernel_inputs
 from ellipgrasp.methods.gws import CHUNK_ENTRIES, combinations, contact_terms, gws_ellipsoids, weighted_ellipsoids
 from ellipgrasp.methods.reference import reference_arrays, summarise
 from ellipgrasp.methods.support_refine import refine_on_cones, weakest_directions
@@ -50,6 +50,7 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: Space = "wrench",
     combos = combinations(m, cone.count)
     if _use_numba(kernel, "exact"):
         res, _, flagged = _kernels.run(combos, _kernels.VERDICT, **kernel_inputs(grasp, cone, space))
+        count_deferred(res.shape[1], flagged)
         verdict = res[0] == 1.0
         if flagged:
             redo = np.flatnonzero(res[2] == 1.0)

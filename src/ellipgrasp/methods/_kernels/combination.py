@@ -17,6 +17,7 @@ from ellipgrasp.methods._kernels.linalg import (
     tri_solve,
     tridiagonal,
 )
+from ellipgrasp.methods._kernels.pole import centre_distance, near_pole_d2
 from ellipgrasp.methods._kernels.roots import confocal, distance, line
 
 
@@ -36,20 +37,29 @@ def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
     out[0] = e
     inside = e < level
     hn = np.sqrt(dot(h, h, D))
-    if hn == 0.0 or e < 1e-8 * level:  # origin at (or next to) the centre: directions degenerate
+    if hn == 0.0 and D == 6:  # origin at the centre: every measure along the shortest axis
+        out[1] = out[2] = out[3] = centre_distance(S, level)
+        return inside
+    if hn == 0.0 or e < 1e-8 * level:  # origin next to the centre: directions degenerate
         out[4] = 1.0
         return inside
     f2 = tri_quad(ip0, lr0, h, y, D)  # h^T A h
     for i in range(D):
         z[i] = h[i] / hn
     d1 = line(ta, tb, D, level, e, h, hn, z, ip0, lr0, y)
-    if not confocal(ta, tb, ct, D, level, e, inside, h, f2, ips, lrs, y, u):
+    if confocal(ta, tb, ct, D, level, e, inside, h, f2, ips, lrs, y, u):
+        un = np.sqrt(dot(u, u, D))
+        for i in range(D):
+            u[i] /= un
+        d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
+    elif inside and D == 6:  # the root at the pole: by deflation
+        d2 = near_pole_d2(ta, tb, ct, level)
+        if d2 == -np.inf:
+            out[4] = 1.0
+            return inside
+    else:
         out[4] = 1.0
         return inside
-    un = np.sqrt(dot(u, u, D))
-    for i in range(D):
-        u[i] /= un
-    d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
     dist = distance(ta, tb, ct, D, level, e, hn * hn, f2, ips, lrs, y, z, q)
     if dist < 0.0:
         out[4] = 1.0
@@ -145,6 +155,10 @@ def grasp_summary(centers, shapes, combos, level, floor, b, res, verdict_only, w
         h = hj[j]
         back(L, y, h, D)  # h = A c
         hn = np.sqrt(dot(h, h, D))
+        if hn == 0.0 and D == 6:  # origin at the centre: d1 = d2 along the shortest axis, no d2 root
+            best = min(best, centre_distance(S, level))
+            lbj[j] = np.inf
+            continue
         if hn == 0.0 or e < 1e-8 * level:
             res[2, b] = 1.0
             return
@@ -190,27 +204,33 @@ def _pruned_d2(J, level, best, w, D):
     """The smallest of ``best`` and the d2 of every combination whose distance bound (w.lbj) is
     below the smallest value so far, from the kept factors (w.Sj, w.cj); -inf where a combination
     must go to the reference."""
-    Sj, cj, zj, lbj = w.Sj, w.cj, w.zj, w.lbj
-    W, ta, tb, ct, ip, lr, y, q, u = w.W, w.ta, w.tb, w.ct, w.ip, w.lr, w.y, w.q, w.u
     for j in range(J):
-        if lbj[j] >= best:
+        if w.lbj[j] >= best:
             continue
-        # d2 on the tridiagonal form (h and A c recomputed there; e and the verdict as above)
-        tridiagonal(Sj[j], cj[j], D, W, ta, tb, ct, q)
-        ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]
-        if not tri_factor(ta, tb, D, 0.0, 0.0, ip0, lr0):
-            return -np.inf
-        e = tri_solve(ip0, lr0, ct, y, zj[j], D)
-        h = zj[j]
-        hn = np.sqrt(dot(h, h, D))
-        f2 = tri_quad(ip0, lr0, h, y, D)
-        if not confocal(ta, tb, ct, D, level, e, True, h, f2, ips, lrs, y, u):
-            return -np.inf
-        un = np.sqrt(dot(u, u, D))
-        for i in range(D):
-            u[i] /= un
-        d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
-        if not np.isfinite(d2):
+        d2 = d2_of(w.Sj[j], w.cj[j], level, w, D)
+        if d2 == -np.inf:
             return -np.inf
         best = min(best, d2)
     return best
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def d2_of(S, c, level, w, D):
+    """d2 (Eq. 31) of the GWS ellipsoid with shape inverse S (lower triangle) and centre c, the origin
+    inside it, on the tridiagonal form (h = A c and e recomputed there); -inf where it must go to the
+    reference. w: the scalar work arrays (driver.Scratch; w.h receives A c)."""
+    W, ta, tb, ct, ip, lr, y, q, u, h = w.W, w.ta, w.tb, w.ct, w.ip, w.lr, w.y, w.q, w.u, w.h
+    tridiagonal(S, c, D, W, ta, tb, ct, q)
+    ip0, lr0, ips, lrs = ip[:D], lr[:D], ip[D:], lr[D:]
+    if not tri_factor(ta, tb, D, 0.0, 0.0, ip0, lr0):
+        return -np.inf
+    e = tri_solve(ip0, lr0, ct, y, h, D)
+    hn = np.sqrt(dot(h, h, D))
+    f2 = tri_quad(ip0, lr0, h, y, D)
+    if not confocal(ta, tb, ct, D, level, e, True, h, f2, ips, lrs, y, u):
+        return near_pole_d2(ta, tb, ct, level) if D == 6 else -np.inf
+    un = np.sqrt(dot(u, u, D))
+    for i in range(D):
+        u[i] /= un
+    d2 = line(ta, tb, D, level, e, h, hn, u, ip0, lr0, y)
+    return d2 if np.isfinite(d2) else -np.inf

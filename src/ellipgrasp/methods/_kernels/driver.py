@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit, prange
 
 from ellipgrasp.methods._kernels.combination import assemble, grasp_full, grasp_summary
+from ellipgrasp.methods._kernels.lane_passes import first_pass, new_lanes, survivor_pass
 from ellipgrasp.methods._kernels.linalg import FLAT_PIVOT, back, cholesky, dot, forward
 from ellipgrasp.methods._kernels.terms import spatial_terms
 
@@ -103,8 +104,37 @@ def _parallel(blocks, x, combos, level, floor, mode, res, per):
     return flagged
 
 
+@njit(cache=True, error_model="numpy")
+def _lane_range(start, stop, x, combos, level, floor, mode, res, per):
+    """Spatial grasps start..stop-1 in SUMMARY or VERDICT mode over lanes (lane_passes). Returns the
+    number of grasps left to the reference (status 1)."""
+    J, m = combos.shape
+    w = new_lanes(J, m, x.k)
+    survivors = np.empty(stop - start, np.int64)
+    count = first_pass(start, stop, x, combos, level, mode, res, w, survivors)
+    survivor_pass(survivors, count, x, combos, level, floor, mode, res, w)
+    flagged = 0
+    for b in range(start, stop):
+        if res[2, b] == 1.0:
+            flagged += 1
+    return flagged
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _parallel_lanes(blocks, x, combos, level, floor, mode, res, per):
+    B = res.shape[1]
+    flagged = 0
+    for blk in prange(blocks):
+        flagged += _lane_range(blk * B // blocks, (blk + 1) * B // blocks, x, combos, level, floor, mode, res, per)
+    return flagged
+
+
 #: Below this many grasps the serial kernel runs (no thread start-up).
 PARALLEL_FROM = 512
+
+
+#: Spatial SUMMARY and VERDICT batches run over lanes (False: the scalar kernel, for comparisons).
+LANES = True
 
 
 MODELS = {"paper": 0, "single": 1, "custom": 2}
@@ -157,6 +187,10 @@ def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None, floor=-
         inputs = Inputs(False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, d2, centers.shape[2],
                         _readonly(np.ascontiguousarray(centers)), _readonly(np.ascontiguousarray(shapes)))
     args = (inputs, combos, float(m), float(floor), mode, res, per)
+    if spatial and mode != FULL and LANES:
+        if B >= PARALLEL_FROM:
+            return res, per, _parallel_lanes(min(B // 64, 256), *args)
+        return res, per, _lane_range(0, B, *args)
     if B >= PARALLEL_FROM:
         flagged = _parallel(min(B // 64, 256), *args)
     else:

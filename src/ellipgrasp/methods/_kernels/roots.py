@@ -98,7 +98,10 @@ def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
 @njit(cache=True, inline="always", error_model="numpy")
 def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
     """Confocal root of Eq. 30 on the tridiagonal form; leaves u = (S - sI)^-1 c (the normal A2 c,
-    unnormalised). Needs e, h = A c and f2 = h^T A h at s = 0. False if unsettled."""
+    unnormalised). Needs e, h = A c and f2 = h^T A h at s = 0. False if unsettled.
+
+    Length: one safeguarded iteration (as :func:`distance`), its state changing together at every step.
+    """
     # d2: confocal root s of f(s) = c^T (S - sI)^-1 c = level. Each step fits f by one pole and a
     # constant, alpha / (beta - s) + gamma, to f, f' = |u|^2 and f''/2 = u^T (S - sI)^-1 u
     # (u = (S - sI)^-1 c) and takes the model's root: third order, so a few steps suffice. At s = 0
@@ -124,6 +127,11 @@ def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
         delta = f1 / f2  # distance to the model's pole
         den = level - f + f1 * delta
         new = x + delta - f1 * delta * delta / den if den > 0.0 else np.nan
+        if abs(new - x) <= 1e-15 * (abs(x) + scale):
+            # the model's root is x to rounding (it may fall just outside the bracket, which would
+            # otherwise start a run of bisections towards x): settled
+            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
+            break
         model = new > lo and new < hi
         if not model:
             if np.isfinite(lo) and np.isfinite(hi):

@@ -1,0 +1,221 @@
+"""d2 where the confocal root sits at, or next to, the pole (numba, scalar, rare): deflation of the
+smallest eigenpair of the tridiagonal form T (docs/method.md#confocal-root-at-the-pole).
+
+With T's smallest eigenpair (l1, v) (Sturm bisection, then inverse iteration), c = g1 v + c_perp and
+x = l1 - s > 0, the confocal equation c^T (T - sI)^-1 c = m reads
+
+    g1^2 / x + r(x) = m,   r(x) = c_perp^T (T - sI + alpha v v^T)^-1 c_perp,
+
+where the deflated matrix (alpha > 0) has no pole at l1, so r is smooth there and the root is found in
+the shifted variable x without cancellation: x = g1^2 / (m - r(x)), a contraction near the pole. The
+confocal normal is (g1 / x) v + (T - sI + alpha v v^T)^-1 c_perp; with g1 = 0 and r(0) <= m there is no
+root on the branch and the normal is v, the limit as g1 -> 0 (as the numpy reference does).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ellipgrasp.methods._kernels.linalg import tridiagonal
+
+D = 6
+#: Eigenvalues within this share of the mean diagonal of the smallest count as a double pole (left to
+#: the reference: the limit normal is then a direction in a plane).
+DOUBLE_GAP = 1e-7
+
+
+@njit(cache=True, error_model="numpy")
+def _below(a, b, sigma):
+    """The number of eigenvalues of the tridiagonal (a, b) below sigma (Sturm count of the pivots)."""
+    count = 0
+    d = a[0] - sigma
+    for i in range(D):
+        if i > 0:
+            d = a[i] - sigma - b[i - 1] * b[i - 1] / (d if d != 0.0 else 1e-300)
+        if d < 0.0:
+            count += 1
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def smallest_eigenvalue(a, b):
+    """The smallest eigenvalue of the positive definite tridiagonal (a, b), by Sturm bisection."""
+    lo, hi = 0.0, a[0]
+    for i in range(D):
+        hi = min(hi, a[i])
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if _below(a, b, mid) >= 1:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@njit(cache=True, error_model="numpy")
+def centre_distance(S, level):
+    """d1 = d2 = distance of an ellipsoid whose centre is the origin (c = 0, so A c gives no direction:
+    the shortest axis, as the numpy reference takes it): sqrt(m min eig(S)); S (6, 6) lower triangle."""
+    W, a, b, ct, q, c = np.empty((D, D)), np.empty(D), np.zeros(D), np.empty(D), np.empty(D), np.zeros(D)
+    tridiagonal(S, c, D, W, a, b, ct, q)
+    return np.sqrt(level * smallest_eigenvalue(a, b))
+
+
+@njit(cache=True, error_model="numpy")
+def _cholesky(B, L):
+    """Dense B = L L^T (lower); False unless positive definite."""
+    for j in range(D):
+        s = B[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, D):
+            t = B[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _solve(L, r, x):
+    """x = (L L^T)^-1 r."""
+    for i in range(D):
+        t = r[i]
+        for k in range(i):
+            t -= L[i, k] * x[k]
+        x[i] = t / L[i, i]
+    for i in range(D - 1, -1, -1):
+        t = x[i]
+        for k in range(i + 1, D):
+            t -= L[k, i] * x[k]
+        x[i] = t / L[i, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _smallest_pair(a, b, B, L, v, y):
+    """(l1, ok): T's smallest eigenvalue by Sturm bisection and its unit eigenvector into v (inverse
+    iteration just below it); ok False where it is (nearly) double."""
+    scale = 0.0
+    for i in range(D):
+        scale += a[i] / D
+    lo = smallest_eigenvalue(a, b)
+    hi = lo
+    if _below(a, b, hi + DOUBLE_GAP * scale) >= 2:
+        return lo, False
+    # inverse iteration a little below l1 (at l1 itself the factorisation can fail by rounding); the
+    # other components shrink by (l1 - sigma) / (l2 - sigma) < 1e-4 per step
+    _dense(a, b, -(lo - 1e-10 * scale), 0.0, v, B)
+    if not _cholesky(B, L):
+        return lo, False
+    for i in range(D):  # a start with no special direction: symmetric objects make sparse eigenvectors
+        v[i] = np.sqrt(i + 2.0) - np.floor(np.sqrt(i + 2.0)) + 0.1
+    for _ in range(5):
+        _solve(L, v, y)
+        n = np.sqrt(np.sum(y * y))
+        for i in range(D):
+            v[i] = y[i] / n
+    return lo, True
+
+
+@njit(cache=True, error_model="numpy")
+def _dense(a, b, shift, alpha, v, B):
+    """B = T + shift I + alpha v v^T (dense)."""
+    for i in range(D):
+        for j in range(D):
+            B[i, j] = alpha * v[i] * v[j]
+        B[i, i] += a[i] + shift
+    for i in range(D - 1):
+        B[i + 1, i] += b[i]
+        B[i, i + 1] += b[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _deflated(a, b, l1, x, alpha, v, p, B, L, y):
+    """(r(x), |y|^2) with y = P_perp (T - (l1 - x) I + alpha v v^T)^-1 p (into y); r = -inf where the
+    factorisation failed. -|y|^2 is r's derivative in x."""
+    _dense(a, b, -(l1 - x), alpha, v, B)
+    if not _cholesky(B, L):
+        return -np.inf, 0.0
+    _solve(L, p, y)
+    proj = np.sum(v * y)
+    for i in range(D):
+        y[i] -= proj * v[i]
+    return np.sum(p * y), np.sum(y * y)
+
+
+@njit(cache=True, error_model="numpy")
+def _deflated_root(a, b, l1, g1, alpha, v, p, B, L, y, level, x):
+    """The root x > 0 of g(x) = g1^2 / x + r(x) = m (g decreasing), from x: Newton steps on 1 / g, which
+    is nearly linear next to the pole, kept inside the bracket (else bisection or doubling); -1.0 where
+    it did not settle."""
+    lo, hi = 0.0, np.inf
+    for _ in range(200):
+        r, yy = _deflated(a, b, l1, x, alpha, v, p, B, L, y)
+        if r == -np.inf:
+            return -1.0
+        g = g1 * g1 / x + r
+        dg = -g1 * g1 / (x * x) - yy
+        if g > level:
+            lo = x
+        else:
+            hi = x
+        new = x + (1.0 / level - 1.0 / g) / (-dg / (g * g))
+        if not (new > lo and new < hi):
+            new = 0.5 * (lo + hi) if np.isfinite(hi) else 4.0 * x
+        if abs(new - x) <= 1e-15 * x:
+            return new
+        x = new
+    return -1.0
+
+
+@njit(cache=True, error_model="numpy")
+def near_pole_d2(a, b, ct, level):
+    """d2 of the ellipsoid with tridiagonal form (a, b) and centre ct (the origin inside) by deflation;
+    -inf where it must go to the reference (a double pole, or a root search that did not settle).
+
+    Length: one computation (eigenpair, deflated root, normal, distance) sharing its work arrays.
+    """
+    B, L = np.empty((D, D)), np.empty((D, D))
+    v, y, p, u = np.empty(D), np.empty(D), np.empty(D), np.empty(D)
+    l1, ok = _smallest_pair(a, b, B, L, v, y)
+    if not ok:
+        return -np.inf
+    alpha = 0.0
+    for i in range(D):
+        alpha += a[i] / D
+    g1 = np.sum(v * ct)
+    for i in range(D):
+        p[i] = ct[i] - g1 * v[i]  # c_perp
+    r0, _ = _deflated(a, b, l1, 0.0, alpha, v, p, B, L, y)
+    if r0 == -np.inf:
+        return -np.inf
+    if g1 == 0.0 and r0 <= level:
+        x = 0.0  # no root on the branch: the normal is v
+    else:
+        x = g1 * g1 / (level - r0) if r0 < level else alpha
+        x = _deflated_root(a, b, l1, g1, alpha, v, p, B, L, y, level, x)
+        if not x > 0.0:
+            return -np.inf
+        _deflated(a, b, l1, x, alpha, v, p, B, L, y)
+    # the normal, then the distance along it (Eq. 27 with T's unshifted inverse)
+    for i in range(D):
+        u[i] = v[i] if g1 == 0.0 else g1 / x * v[i] + y[i]
+    un = np.sqrt(np.sum(u * u))
+    for i in range(D):
+        u[i] /= un
+    _dense(a, b, 0.0, 0.0, v, B)
+    if not _cholesky(B, L):
+        return -np.inf
+    _solve(L, ct, y)  # h = A c
+    e = np.sum(ct * y)
+    bb = np.sum(y * u)
+    _solve(L, u, p)
+    aa = np.sum(u * p)
+    disc = bb * bb + aa * (level - e)
+    return (np.sqrt(disc) - bb) / aa if disc >= 0.0 else -np.inf
