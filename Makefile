@@ -9,6 +9,7 @@ $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e ".[test,paper,rays]"
+	$(BIN)/ellipgrasp warmup
 	touch $@
 
 install: $(BIN)/.installed

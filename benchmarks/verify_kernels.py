@@ -1,10 +1,15 @@
 """The compiled kernels against the numpy reference on many random grasps.
 
-Random 4-contact grasps on a sphere and on the bunny facets (paper settings), in chunks: verdicts
-must be equal and every value (d1, d2, d_min, exact distance, per combination) within 1e-9
-relative (absolute 1e-12 x the largest value). Prints the counts and the worst deviations.
+Default: random 4-contact grasps on a sphere and on the bunny facets (paper settings), in chunks,
+every value: verdicts must be equal and every value (d1, d2, d_min, exact distance, per combination)
+within 1e-9 relative (absolute 1e-12 x the largest value). Prints the counts and the worst deviations.
 
-    python benchmarks/verify_kernels.py [--grasps 1000000]
+``--workloads``: the bench's planner workloads instead (antipodal-style candidates and facet grasps of
+the bunny, box, cylinder and capsule, 4 contacts), verdict + d_min and verdict only (the lane kernels)
+on every grasp and every value on a tenth, each against the reference, with the share of grasps the
+kernels left to the reference.
+
+    python benchmarks/verify_kernels.py [--grasps 1000000] [--workloads]
 """
 
 import argparse
@@ -20,11 +25,56 @@ from ellipgrasp.testing import random_grasps
 KEYS = ("quality", "d1", "d2", "distance", "combination_e", "combination_d1", "combination_d2", "combination_distance")
 
 
+def _worst(a, b, keys, worst):
+    for key in keys:
+        x, y = np.asarray(getattr(a, key)), np.asarray(getattr(b, key))
+        scale = max(1.0, float(np.max(np.abs(y)))) if y.size else 1.0
+        excess = np.abs(x - y) / np.maximum(np.abs(y), 1e-3 * scale)
+        worst[key] = max(worst.get(key, 0.0), float(np.max(excess, initial=0.0)))
+
+
+def verify_workloads(grasps: int, chunk: int) -> None:
+    """Every workload of ``ellipgrasp bench``'s planner table (4 contacts), ``grasps`` grasps each."""
+    from ellipgrasp import ellipsoid_force_closure
+    from ellipgrasp.mesh import bunny_object
+    from ellipgrasp.methods.compiled import COUNTS, reference_share
+    from ellipgrasp.studies.bench_workloads import SAMPLERS, sample, workload_objects
+
+    ok = True
+    for obj in workload_objects(bunny_object()):
+        for sampler in SAMPLERS:
+            before, start = dict(COUNTS), time.perf_counter()
+            worst: dict = {}
+            mismatches = done = 0
+            for index, first in enumerate(range(0, grasps, chunk)):
+                g = sample(obj, sampler, 4, min(chunk, grasps - first), 1000 + index)
+                fast, slow = (evaluate(g, early_rejection=True, kernel=k) for k in ("numba", "numpy"))
+                verdict = ellipsoid_force_closure(g)
+                mismatches += int(np.sum(fast.force_closure != slow.force_closure))
+                mismatches += int(np.sum(verdict != slow.force_closure))
+                _worst(fast, slow, ("quality",), worst)
+                part = g[: max(1, g.size // 10)]
+                full = (evaluate(part, kernel="numba"), evaluate(part, kernel="numpy"))
+                mismatches += int(np.sum(full[0].force_closure != full[1].force_closure))
+                _worst(*full, KEYS, worst)
+                done += g.size
+            share = reference_share(before)
+            good = mismatches == 0 and max(worst.values()) <= 1e-9
+            ok = ok and good
+            print(f"{obj.name.split(' ')[0]} {sampler}: {done} grasps, verdict mismatches {mismatches}, worst relative "
+                  f"{max(worst.values()):.1e} ({max(worst, key=worst.get)}), left to the reference "
+                  f"{100 * share:.4f} %, {time.perf_counter() - start:.0f} s {'ok' if good else 'FAIL'}", flush=True)
+    print("PASS" if ok else "FAIL")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--grasps", type=int, default=1_000_000)
     parser.add_argument("--chunk", type=int, default=20_000)
+    parser.add_argument("--workloads", action="store_true", help="the bench's planner workloads, every mode")
     args = parser.parse_args()
+    if args.workloads:
+        return verify_workloads(args.grasps, args.chunk)
     try:
         from ellipgrasp.mesh import bunny_object
 

@@ -27,6 +27,25 @@ def test_bench_quick_json_has_every_figure(capsys):
     soft = data["soft"]["rows"]
     assert set(soft) == {"2", "4"} and all(r["grasps_per_second"] > 0 for r in soft.values())
     assert soft["2"]["polyhedral_seconds_per_grasp"] > 0 and "polyhedral_seconds_per_grasp" not in soft["4"]
+    rows = data["workloads"]  # 4 objects x 2 samplers x 3 contact counts, and a soft row per object
+    assert len(rows) == 28 and {r["sampler"] for r in rows} == {"antipodal", "facet"}
+    assert {r["contacts"] for r in rows} == {3, 4, 5} and sum(r["contact"] == "soft" for r in rows) == 4
+    for r in rows:
+        assert r["grasps_per_second"] > 0 and r["fc_only_grasps_per_second"] > 0 and r["full_values_grasps_per_second"] > 0
+        assert 0.0 <= r["force_closure_share"] <= 1.0 and 0.0 <= r["reference_share"] <= 1.0
+    antipodal = [r["force_closure_share"] for r in rows if r["sampler"] == "antipodal" and r["contacts"] == 4]
+    assert min(antipodal) > 0.5  # the planner workloads are mostly force closure
+    assert set(data["workload_spread"]["grasps_per_second"]) == {"3", "4", "5"}
+
+
+def test_warmup_compiles_or_loads_every_path(capsys):
+    """``ellipgrasp warmup`` runs every kernel path and names each on stderr."""
+    from ellipgrasp.studies.warmup import warmup_paths
+
+    assert main(["warmup"]) == 0
+    captured = capsys.readouterr()
+    assert "kernels compiled or loaded in" in captured.out
+    assert all(name in captured.err for name, _ in warmup_paths())
 
 
 def test_evaluate_stream_equals_one_batch():

@@ -193,3 +193,32 @@ def test_confocal_root_at_the_pole_by_deflation():
         assert d2 == pytest.approx(expected, rel=1e-9)
     S = np.diag(lam)
     assert centre_distance(S, level) == pytest.approx(np.sqrt(level * lam[0]), rel=1e-12)
+
+
+def test_first_compilation_says_so_once(capsys):
+    """A compilation of an ellipgrasp function prints one line on stderr, once per process; numba
+    raises no such event for loads from its cache (nor for functions of other packages)."""
+    import numba
+    from numba.core import event
+
+    from ellipgrasp.methods._kernels.notice import LISTENER, MESSAGE, FirstCompile
+
+    def probe(x):
+        return x + 1
+
+    def other(x):
+        return x + 2
+
+    probe.__module__ = "ellipgrasp.probe"
+    listener, said = FirstCompile(), LISTENER.said
+    LISTENER.said = True  # the package's own listener stays quiet here
+    event.register("numba:compile", listener)
+    try:
+        numba.njit(other)(1)
+        assert MESSAGE not in capsys.readouterr().err
+        numba.njit(probe)(1)
+        numba.njit(probe)(2.0)
+        assert capsys.readouterr().err.count(MESSAGE) == 1
+    finally:
+        event.unregister("numba:compile", listener)
+        LISTENER.said = said

@@ -66,7 +66,8 @@ def _check_force_range(grasp: Grasp, largest: np.ndarray) -> None:
 def _row_max(values: np.ndarray, axes: int) -> np.ndarray:
     """Maximum over the last ``axes`` axes; column by column where they are short (numpy's reduction
     over a short last axis costs about 35 ns a row, the column loop a few)."""
-    rows: np.ndarray = values.reshape(values.shape[:values.ndim - axes] + (-1,))
+    lead = values.shape[:values.ndim - axes]
+    rows: np.ndarray = values.reshape(lead + (math.prod(values.shape[values.ndim - axes:]),))  # -1 fails on size 0
     if rows.shape[-1] > 32 or rows.shape[-1] == 0:
         return np.max(rows, axis=-1)
     out = rows[..., 0].copy()

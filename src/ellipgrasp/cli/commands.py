@@ -1,5 +1,5 @@
-"""The commands behind ``ellipgrasp evaluate``, ``demo``, ``reproduce``, ``accuracy``, ``plan``, ``show`` and
-``bench``: each takes the parsed arguments, does the work through the library and prints; returns 0.
+"""The commands behind ``ellipgrasp evaluate``, ``demo``, ``reproduce``, ``accuracy``, ``plan``, ``show``,
+``bench`` and ``warmup``: each takes the parsed arguments, does the work through the library and prints; returns 0.
 Bad input raises ValueError (``main`` prints it as one line)."""
 
 from __future__ import annotations
@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import time
 from collections.abc import Callable, Collection
 from typing import Any
 
@@ -230,4 +231,13 @@ def bench_command(args: argparse.Namespace) -> int:
 
     results = run_bench(quick=args.quick, seed=args.seed, show=not args.json)
     print(bench_json(results) if args.json else format_bench(results))
+    return 0
+
+
+def warmup_command(args: argparse.Namespace) -> int:
+    from ellipgrasp.studies.warmup import warm_up
+
+    start = time.perf_counter()
+    warm_up(show=True)
+    print(f"kernels compiled or loaded in {time.perf_counter() - start:.1f} s")
     return 0

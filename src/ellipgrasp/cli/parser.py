@@ -125,6 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="small batches (seconds, not minutes)")
     bench.add_argument("--seed", type=_SEED, default=0)
     bench.set_defaults(run=commands.bench_command)
+    warm = sub.add_parser("warmup", help="compile every kernel once, ahead of time (cached for later runs)")
+    warm.set_defaults(run=commands.warmup_command)
     return parser
 
 

@@ -16,6 +16,7 @@ from ellipgrasp.evaluation import evaluate
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh import SHAPES, MeshObject, facet_grasps, mesh_object
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
+from ellipgrasp.studies.bench_workloads import cold_start, format_workloads, run_workloads, spread
 from ellipgrasp.studies.machine import machine_info
 from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
 from ellipgrasp.studies.progress import Progress
@@ -150,6 +151,9 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
             results["polyhedral_seconds_per_grasp"][key] = poly
             results["speedup_vs_polyhedral"][key] = poly * results["grasps_per_second"][key]
     results["soft"] = {"torsion": SOFT_TORSION, "rows": _soft_rows(obj, sizes, seed, show)}
+    results["workloads"] = run_workloads(obj, quick, seed, show)
+    results["workload_spread"] = {"grasps_per_second": spread(results["workloads"]),
+                                  "fc_only_grasps_per_second": spread(results["workloads"], "fc_only_grasps_per_second")}
     one = _grasps(obj, 4, 1, seed + 99)[0]
     evaluate(one)
     results["single_grasp_us"] = median_seconds(lambda: evaluate(one), repeats=2001, warmup=50) * 1e6
@@ -158,14 +162,7 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
     results["single_grasp_verdict_us"] = median_seconds(lambda: ellipsoid_force_closure(one), repeats=2001, warmup=50) * 1e6
     if show:
         print("start-up and streaming (subprocesses) ...", file=sys.stderr)
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-    example = os.path.join(root, "examples", "grasps.json")
-    cli = (f"from ellipgrasp.cli import main; main(['evaluate', {example!r}])" if os.path.isfile(example) else
-           "from ellipgrasp.cli import main; main(['evaluate', '--help'])")
-    _subprocess_seconds(cli)  # first run: fills the kernel cache if needed
-    results["cli_second_run_s"] = _subprocess_seconds(cli)
-    results["import_s"] = min(_subprocess_seconds("import ellipgrasp") for _ in range(3))
-    results["python_start_s"] = min(_subprocess_seconds("pass") for _ in range(3))
+    results.update(_startup(quick, show))
     out = subprocess.run([sys.executable, "-c", STREAM_CODE.format(total=sizes["stream"], chunk=STREAM_CHUNK)],
                          check=True, capture_output=True, text=True).stdout.split()
     count, closed, seconds, peak = int(out[0]), int(out[1]), float(out[2]), float(out[3])
@@ -174,6 +171,23 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
     results["peak_memory_mb"] = peak
     results["machine"] = machine_info()
     return results
+
+
+def _startup(quick: bool, show: bool) -> dict:
+    """Second CLI run, import and bare Python start-up times; the cold start (full runs only)."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    example = os.path.join(root, "examples", "grasps.json")
+    cli = (f"from ellipgrasp.cli import main; main(['evaluate', {example!r}])" if os.path.isfile(example) else
+           "from ellipgrasp.cli import main; main(['evaluate', '--help'])")
+    _subprocess_seconds(cli)  # first run: fills the kernel cache if needed
+    out: dict[str, Any] = {"cli_second_run_s": _subprocess_seconds(cli),
+           "import_s": min(_subprocess_seconds("import ellipgrasp") for _ in range(3)),
+           "python_start_s": min(_subprocess_seconds("pass") for _ in range(3))}
+    if not quick:
+        if show:
+            print("cold start (a fresh process, empty kernel cache) ...", file=sys.stderr)
+        out["cold_start"] = cold_start()
+    return out
 
 
 def format_bench(results: dict) -> str:
@@ -208,10 +222,27 @@ def format_bench(results: dict) -> str:
         f"{results['single_grasp_verdict_us']:.1f} us",
         f"start-up: import ellipgrasp {results['import_s']:.2f} s (python alone {results['python_start_s']:.2f} s), "
         f"second CLI run {results['cli_second_run_s']:.2f} s",
+        _cold_line(results.get("cold_start")),
         f"stream: {results['stream']['grasps']:,} grasps in chunks of {results['stream']['chunk']:,}, "
         f"{results['stream']['seconds']:.1f} s with generation, peak memory {results['peak_memory_mb']:.0f} MB",
+        "",
+        "planner workloads (antipodal-style candidates and facet grasps; soft: torsion 0.01; every value on a "
+        "twentieth of each batch):",
+        format_workloads(results["workloads"]),
+        "fastest over slowest workload, hard contacts: FC + d_min "
+        + ", ".join(f"{k} contacts {v:.2f}x" for k, v in results["workload_spread"]["grasps_per_second"].items())
+        + "; FC only " + ", ".join(f"{k} contacts {v:.2f}x"
+                                   for k, v in results["workload_spread"]["fc_only_grasps_per_second"].items()),
     ]
     return "\n".join(lines)
+
+
+def _cold_line(cold: dict | None) -> str:
+    if not cold:
+        return "cold start: not measured (--quick)"
+    return (f"cold start (empty kernel cache): import {cold['import_s']:.1f} s, first evaluate() of one grasp "
+            f"{cold['first_evaluate_s']:.1f} s, then the first verdict + d_min batch {cold['first_batch_early_s']:.1f} s "
+            "(compiled once per machine; `ellipgrasp warmup` does it ahead of time)")
 
 
 def bench_json(results: dict) -> str:

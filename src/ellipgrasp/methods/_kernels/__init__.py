@@ -16,6 +16,7 @@ within POLE_GAP of a pole, where rounding would show), gets status 1 and is reco
 implementation (numpy, eigen-decomposition).
 """
 
+from ellipgrasp.methods._kernels import notice  # noqa: F401  (registers the first-compile line)
 from ellipgrasp.methods._kernels.driver import FULL, MODELS, PARALLEL_FROM, SUMMARY, VERDICT, run
 from ellipgrasp.methods._kernels.roots import POLE_GAP
 

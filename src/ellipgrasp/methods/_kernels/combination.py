@@ -21,7 +21,7 @@ from ellipgrasp.methods._kernels.pole import centre_distance, near_pole_d2
 from ellipgrasp.methods._kernels.roots import confocal, distance, line
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
     """All measures of one GWS ellipsoid: out = [e, d1, d2, signed distance, status]; returns e < level.
 
@@ -87,7 +87,7 @@ def assemble(centers, shapes, combos, j, S, c, D):
                 S[r, col] += shapes[i, k, r, col]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def grasp_full(centers, shapes, combos, level, b, res, per, w, D):
     """Every measure of every combination of grasp b. res[:, b] = [fc, d_min, d1, d2, distance, status];
     per[:, b, j] = [e, d1, d2, distance]. w: the work arrays (driver.Scratch)."""
@@ -118,7 +118,7 @@ def grasp_full(centers, shapes, combos, level, b, res, per, w, D):
     res[5, b] = 0.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def grasp_summary(centers, shapes, combos, level, floor, b, res, verdict_only, w, D):
     """Verdict with early rejection and, for force-closure grasps, d_min with pruning.
 
@@ -214,7 +214,7 @@ def _pruned_d2(J, level, best, w, D):
     return best
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def d2_of(S, c, level, w, D):
     """d2 (Eq. 31) of the GWS ellipsoid with shape inverse S (lower triangle) and centre c, the origin
     inside it, on the tridiagonal form (h = A c and e recomputed there); -inf where it must go to the

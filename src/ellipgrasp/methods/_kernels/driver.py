@@ -1,17 +1,18 @@
-"""The kernels' entry point: :func:`run` takes a flat batch, splits it over threads (``prange``) and
-returns the rows of results; the per-thread work arrays travel as one :class:`Scratch`, the inputs as
+"""The kernels' entry point: :func:`run` takes a flat batch, splits it over threads and returns the
+rows of results; the per-thread work arrays travel as one :class:`Scratch`, the inputs as
 one :class:`Inputs`."""
 
 from __future__ import annotations
 
 from collections import namedtuple
+from concurrent.futures import ThreadPoolExecutor
 
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from ellipgrasp.methods._kernels.combination import assemble, grasp_full, grasp_summary
+from ellipgrasp.methods._kernels.combination import grasp_full, grasp_summary
 from ellipgrasp.methods._kernels.lane_passes import first_pass, new_lanes, survivor_pass
-from ellipgrasp.methods._kernels.linalg import FLAT_PIVOT, back, cholesky, dot, forward
 from ellipgrasp.methods._kernels.terms import spatial_terms
 
 #: Kernel modes: every value of every combination; verdict and d_min; verdict only.
@@ -43,51 +44,47 @@ def new_scratch(J, m, k, D):
                    np.empty((J, D)), np.empty((J, D)), np.empty(J), np.empty(J), np.empty(J), np.zeros((D, D)))
 
 
-@njit(cache=True, error_model="numpy")
-def _range(start, stop, x, combos, level, floor, mode, res, per):
-    """Grasps start..stop-1: per-contact terms from the raw contacts (spatial) or given. Returns the
-    number of grasps left to the reference (status 1)."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def _full_spatial_range(start, stop, x, combos, level, floor, mode, res, per):
+    """FULL mode for spatial grasps start..stop-1 (terms built here, the 6x6 steps unrolled). Returns
+    the number of grasps left to the reference (status 1)."""
     J, m = combos.shape
-    D = 6 if x.spatial else x.centers.shape[3]
-    w = new_scratch(J, m, x.k, D)
-    S, L, c, y, h = w.S, w.L, w.c, w.y, w.h
+    w = new_scratch(J, m, x.k, 6)
     for b in range(start, stop):
-        if x.spatial and mode != FULL:
-            # the paper's quick rejection: the first combination (every contact's first ellipsoid)
-            # needs only the first ellipsoids' terms (kept in this loop: as an inlined helper it
-            # cost a third more time on mostly rejected batches)
-            spatial_terms(x, b, w, 0, 1)
-            assemble(w.centers, w.shapes, combos, 0, S, c, 6)
-            if not cholesky(S, L, 6, 0.0, FLAT_PIVOT):
-                res[2, b] = 1.0
-                continue
-            forward(L, c, y, 6)
-            e = dot(y, y, 6)
-            if e >= level:
-                res[0, b] = 0.0
-                res[2, b] = 0.0
-                if mode == SUMMARY:
-                    back(L, y, h, 6)
-                    hn = np.sqrt(dot(h, h, 6))
-                    if hn == 0.0:
-                        res[2, b] = 1.0
-                    res[1, b] = -(e - level) / (2.0 * hn) if hn > 0.0 else 0.0
-                continue
-            spatial_terms(x, b, w, 1, x.k)
-            C, M = w.centers, w.shapes
-        elif x.spatial:
-            spatial_terms(x, b, w, 0, x.k)
-            C, M = w.centers, w.shapes
+        spatial_terms(x, b, w, 0, x.k)
+        grasp_full(w.centers, w.shapes, combos, level, b, res, per, w, 6)
+    return _flagged(res, start, stop)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _terms_range(start, stop, x, combos, level, floor, mode, res, per):
+    """Any mode for grasps start..stop-1 with given per-contact terms (other cone models and wrench
+    spaces, D = 3 or 6)."""
+    J, m = combos.shape
+    D = x.centers.shape[3]
+    w = new_scratch(J, m, x.k, D)
+    for b in range(start, stop):
+        if mode == FULL:
+            grasp_full(x.centers[b], x.shapes[b], combos, level, b, res, per, w, D)
         else:
-            C, M = x.centers[b], x.shapes[b]
-        if mode == FULL and x.spatial:
-            grasp_full(C, M, combos, level, b, res, per, w, 6)
-        elif mode == FULL:
-            grasp_full(C, M, combos, level, b, res, per, w, D)
-        elif x.spatial:
-            grasp_summary(C, M, combos, level, floor, b, res, mode == VERDICT, w, 6)
-        else:
-            grasp_summary(C, M, combos, level, floor, b, res, mode == VERDICT, w, D)
+            grasp_summary(x.centers[b], x.shapes[b], combos, level, floor, b, res, mode == VERDICT, w, D)
+    return _flagged(res, start, stop)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lane_range(start, stop, x, combos, level, floor, mode, res, per):
+    """SUMMARY or VERDICT mode for spatial grasps start..stop-1, over lanes (lane_passes)."""
+    J, m = combos.shape
+    w = new_lanes(J, m, x.k)
+    survivors = np.empty(stop - start, np.int64)
+    count = first_pass(start, stop, x, combos, level, mode, res, w, survivors)
+    survivor_pass(survivors, count, x, combos, level, floor, mode, res, w)
+    return _flagged(res, start, stop)
+
+
+@njit(cache=True, error_model="numpy")
+def _flagged(res, start, stop):
+    """How many of grasps start..stop-1 have status 1 (the last row of res)."""
     flagged = 0
     for b in range(start, stop):
         if res[res.shape[0] - 1, b] == 1.0:
@@ -95,46 +92,30 @@ def _range(start, stop, x, combos, level, floor, mode, res, per):
     return flagged
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def _parallel(blocks, x, combos, level, floor, mode, res, per):
-    B = res.shape[1]
-    flagged = 0
-    for blk in prange(blocks):
-        flagged += _range(blk * B // blocks, (blk + 1) * B // blocks, x, combos, level, floor, mode, res, per)
-    return flagged
+#: The kernel of each path: spatial FULL, given terms, spatial SUMMARY / VERDICT over lanes. Each
+#: releases the GIL, so that threads run them on parts of a batch side by side (see :func:`run`).
+PATHS = {"full_spatial": _full_spatial_range, "terms": _terms_range, "lanes": _lane_range}
+
+#: Threads for batches (numba's thread count: the cores, or NUMBA_NUM_THREADS).
+THREADS = max(1, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))
+_POOL: list[ThreadPoolExecutor] = []
 
 
-@njit(cache=True, error_model="numpy")
-def _lane_range(start, stop, x, combos, level, floor, mode, res, per):
-    """Spatial grasps start..stop-1 in SUMMARY or VERDICT mode over lanes (lane_passes). Returns the
-    number of grasps left to the reference (status 1)."""
-    J, m = combos.shape
-    w = new_lanes(J, m, x.k)
-    survivors = np.empty(stop - start, np.int64)
-    count = first_pass(start, stop, x, combos, level, mode, res, w, survivors)
-    survivor_pass(survivors, count, x, combos, level, floor, mode, res, w)
-    flagged = 0
-    for b in range(start, stop):
-        if res[2, b] == 1.0:
-            flagged += 1
-    return flagged
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def _parallel_lanes(blocks, x, combos, level, floor, mode, res, per):
-    B = res.shape[1]
-    flagged = 0
-    for blk in prange(blocks):
-        flagged += _lane_range(blk * B // blocks, (blk + 1) * B // blocks, x, combos, level, floor, mode, res, per)
-    return flagged
+def _threaded(kernel, B: int, args: tuple) -> int:
+    """kernel(start, stop, *args) over parts of 0..B-1 on :data:`THREADS` threads (four parts per
+    thread, so that uneven parts even out); returns the summed flagged counts. Threads instead of a
+    numba prange: a parallel function re-optimises every kernel it calls when it is compiled, which
+    cost up to half a minute more on a machine's first batch."""
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(THREADS, thread_name_prefix="ellipgrasp"))
+    parts = min(4 * THREADS, max(1, B // 256))
+    bounds = [B * i // parts for i in range(parts + 1)]
+    futures = [_POOL[0].submit(kernel, bounds[i], bounds[i + 1], *args) for i in range(parts)]
+    return sum(int(f.result()) for f in futures)
 
 
 #: Below this many grasps the serial kernel runs (no thread start-up).
 PARALLEL_FROM = 512
-
-
-#: Spatial SUMMARY and VERDICT batches run over lanes (False: the scalar kernel, for comparisons).
-LANES = True
 
 
 MODELS = {"paper": 0, "single": 1, "custom": 2}
@@ -187,12 +168,6 @@ def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None, floor=-
         inputs = Inputs(False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, d2, centers.shape[2],
                         _readonly(np.ascontiguousarray(centers)), _readonly(np.ascontiguousarray(shapes)))
     args = (inputs, combos, float(m), float(floor), mode, res, per)
-    if spatial and mode != FULL and LANES:
-        if B >= PARALLEL_FROM:
-            return res, per, _parallel_lanes(min(B // 64, 256), *args)
-        return res, per, _lane_range(0, B, *args)
-    if B >= PARALLEL_FROM:
-        flagged = _parallel(min(B // 64, 256), *args)
-    else:
-        flagged = _range(0, B, *args)
+    kernel = PATHS["terms" if not spatial else "full_spatial" if mode == FULL else "lanes"]
+    flagged = _threaded(kernel, B, args) if B >= PARALLEL_FROM and THREADS > 1 else kernel(0, B, *args)
     return res, per, flagged

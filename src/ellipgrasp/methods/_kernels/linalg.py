@@ -62,7 +62,7 @@ def dot(a, b, D):
     return t
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def tridiagonal(S, c, D, W, a, b, ct, v):
     """Householder reduction Q^T S Q = T (diagonal a, off-diagonal b[:D-1]) and ct = Q^T c, from S's
     lower triangle. Every measure is invariant under Q, so the roots are found on T, where a shifted

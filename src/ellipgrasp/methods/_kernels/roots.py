@@ -16,7 +16,7 @@ MAX_ITERATIONS = 100
 POLE_GAP = 1e-10
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
     """Exact distance from the origin to the boundary (unsigned), on the tridiagonal form; -1.0 when it
     did not settle. Needs e, hh = |A c|^2 and f2 = c^T A^3 c (F, F' and F'' at t = 0).
@@ -95,7 +95,7 @@ def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
     return -1.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
     """Confocal root of Eq. 30 on the tridiagonal form; leaves u = (S - sI)^-1 c (the normal A2 c,
     unnormalised). Needs e, h = A c and f2 = h^T A h at s = 0. False if unsettled.
