@@ -20,6 +20,9 @@ from numba import njit
 from ellipgrasp.methods._kernels.linalg import tridiagonal
 
 D = 6
+#: A component along the shortest axis at most this share of |c| counts as none (the normal is then
+#: the axis itself to that relative precision, and g1^2 / x would underflow).
+NO_COMPONENT = 1e-12
 #: Eigenvalues within this share of the mean diagonal of the smallest count as a double pole (left to
 #: the reference: the limit normal is then a direction in a plane).
 DOUBLE_GAP = 1e-7
@@ -195,8 +198,11 @@ def near_pole_d2(a, b, ct, level):
     r0, _ = _deflated(a, b, l1, 0.0, alpha, v, p, B, L, y)
     if r0 == -np.inf:
         return -np.inf
-    if g1 == 0.0 and r0 <= level:
-        x = 0.0  # no root on the branch: the normal is v
+    if abs(g1) <= NO_COMPONENT * np.sqrt(np.sum(ct * ct)) and r0 <= level:
+        # no root on the branch, or one within about g1^2 of the pole whose normal is v to about g1 / |c|:
+        # the normal is v, the limit as g1 -> 0
+        g1 = 0.0
+        x = 0.0
     else:
         x = g1 * g1 / (level - r0) if r0 < level else alpha
         x = _deflated_root(a, b, l1, g1, alpha, v, p, B, L, y, level, x)
