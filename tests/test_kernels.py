@@ -162,6 +162,12 @@ def test_symmetric_objects_need_no_reference_and_match_it(shape, sampler):
     np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
     np.testing.assert_array_equal(verdict, slow.force_closure)
     np.testing.assert_allclose(fast.quality, slow.quality, rtol=1e-9, atol=1e-12)
+    # every value, where the exact distance's root can settle on a wrong branch next to a degenerate
+    # pole (box facets: about 2 % of grasps), which the kernels must catch and leave to the reference
+    from ellipgrasp.studies.bench_workloads import sample
+
+    few = sample(obj, sampler, 4, 400, 1000)  # the bench's grasps (box facets: several such grasps in these)
+    assert_same(evaluate(few, kernel="numba"), evaluate(few, kernel="numpy"))
 
 
 def test_confocal_root_at_the_pole_by_deflation():

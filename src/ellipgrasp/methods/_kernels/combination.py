@@ -61,7 +61,7 @@ def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
         out[4] = 1.0
         return inside
     dist = distance(ta, tb, ct, D, level, e, hn * hn, f2, ips, lrs, y, z, q)
-    if dist < 0.0:
+    if dist < 0.0 or (inside and not _distance_plausible(dist, d1, d2, level, e, hn, ip0, lr0, D)):
         out[4] = 1.0
         return inside
     # a line that misses the ellipsoid takes minus the exact distance (docs/method.md#homothetic-measure-d1)
@@ -69,6 +69,22 @@ def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
     out[2] = d2 if np.isfinite(d2) else -dist
     out[3] = dist if inside else -dist
     return inside
+
+
+@njit(cache=True, error_model="numpy")
+def _distance_plausible(dist, d1, d2, level, e, hn, ip, lr, D):
+    """Whether an exact distance found inside (origin in the ellipsoid) lies between its lower bound
+    ``(sqrt(|h|^2 + T (m - e)) - |h|) / T`` (T = trace(A), from the tridiagonal factor: T = sum_j s_j / p_j,
+    s_0 = 1, s_j = 1 + l_(j-1)^2 s_(j-1)) and the line distances d1, d2 (never shorter). Next to a
+    degenerate pole the root can settle on a wrong branch; such a grasp goes to the reference."""
+    s = 1.0
+    T = ip[0]
+    for j in range(1, D):
+        s = 1.0 + lr[j - 1] * lr[j - 1] * s
+        T += s * ip[j]
+    low = (np.sqrt(hn * hn + T * (level - e)) - hn) / T
+    high = min(d1, d2) if np.isfinite(d1) and np.isfinite(d2) else np.inf
+    return dist >= low * (1.0 - 1e-9) and dist <= high * (1.0 + 1e-9)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
