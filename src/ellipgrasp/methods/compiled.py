@@ -23,9 +23,10 @@ FULL_ROWS = ("force_closure", "d_min", "d1", "d2", "distance")
 PER_ROWS = ("e", "d1", "d2", "distance")
 
 
-#: Grasps the compiled kernels evaluated and the ones among them they left to the numpy reference
-#: (nearly singular matrices, unsettled roots), counted since the process started (``ellipgrasp bench``
-#: reports the share; :func:`reference_share` reads it).
+#: Grasps the compiled kernels evaluated and the ones among them they could not settle (nearly singular
+#: matrices, unsettled roots: the numpy reference recomputes them, or the planner's screening scores
+#: them NaN), counted since the process started (``ellipgrasp bench`` reports the share;
+#: :func:`reference_share` reads it).
 COUNTS = {"grasps": 0, "deferred": 0}
 
 

@@ -1,19 +1,22 @@
-"""Compiled (numba) kernels of the ellipsoid method: one pass per grasp, no eigen-decomposition.
+"""Compiled (numba) kernels of the ellipsoid method: one pass per grasp, no eigen-decomposition
+(formulas and the special cases: docs/method.md#implementation).
 
-- The verdict (and the summary mode's e, d1 and pruning bound) uses a Cholesky factor of
-  ``S = A_j^-1``: ``e = c^T A c = |L^-1 c|^2``, ``e < m`` with early rejection at the first failure;
-  d1 along ``h = A c`` (Eq. 25): ``b = |h|``, ``a = |L^-1 h|^2 / |h|^2`` (Eq. 27).
-- The roots work on S's Householder tridiagonal form T = Q^T S Q (every measure is invariant under
-  Q), where a shifted factorisation costs O(D):
-  d2's confocal root s of ``c^T (S - s I)^-1 c = m`` (Eq. 30) by a one-pole model fitted to f, f'
-  and f'' (third order), bracketed by the sign of f - m and by failed factorisations; the exact
-  distance's t with ``z^T S z = m``, ``z = (S + t I)^-1 c`` (the Lagrange condition, docs/method.md), by a
-  double-pole model of ``F(t) = z^T S z``, started from the values at t = 0 that the unshifted
-  factor gives; distance ``|t| |z|``.
+- Verdict and verdict + d_min of spatial batches run over lanes of 32 grasps (``lanes``,
+  ``lane_passes``): an LDL^T factor of ``S = A_j^-1`` per combination, ``e = c^T A c``, ``e < m`` with
+  early rejection; d1 along ``h = A c``; d2 only where the trace bound of the exact distance is below
+  the grasp's smallest d1, its confocal roots queued and iterated side by side (``lane_roots``).
+- Every value, and grasps given as per-contact terms, run one grasp at a time (``combination``):
+  the roots on S's Householder tridiagonal form T = Q^T S Q (every measure is invariant under Q),
+  where a shifted factorisation costs O(D): d2's confocal root of ``c^T (S - s I)^-1 c = m`` (Eq. 30)
+  by a one-pole model (``roots.confocal``), the exact distance by a double-pole model of
+  ``F(t) = z^T S z``, ``z = (S + t I)^-1 c`` (``roots.distance``), checked against its bounds.
+- A confocal root at the pole is solved by deflation, and a combination centred on the origin takes
+  its shortest-axis distance (``pole``).
 
-A grasp whose matrices are (nearly) singular, or whose root iteration does not settle (or settles
-within POLE_GAP of a pole, where rounding would show), gets status 1 and is recomputed by the reference
-implementation (numpy, eigen-decomposition).
+A grasp whose matrices are (nearly) singular, or whose remaining roots do not settle, gets status 1
+and is recomputed by the reference implementation (numpy, eigen-decomposition); ``compiled.COUNTS``
+counts them. Batches are split over threads (the kernels release the GIL); ``notice`` prints one
+line when a kernel first compiles.
 """
 
 from ellipgrasp.methods._kernels import notice  # noqa: F401  (registers the first-compile line)
