@@ -10,16 +10,21 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
-
 from ellipgrasp.evaluation import evaluate
-from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh import SHAPES, MeshObject, facet_grasps, mesh_object
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
-from ellipgrasp.studies.bench_workloads import cold_start, format_workloads, run_workloads, spread
+from ellipgrasp.studies.bench_workloads import (
+    SOFT_TORSION,
+    cold_start,
+    format_workloads,
+    polyhedral_seconds,
+    rate,
+    run_workloads,
+    soft_copy,
+    spread,
+)
 from ellipgrasp.studies.machine import machine_info
 from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
-from ellipgrasp.studies.progress import Progress
 from ellipgrasp.studies.tables import text_table
 from ellipgrasp.studies.timing import format_seconds, median_seconds
 
@@ -28,8 +33,6 @@ FULL: dict[str, Any] = {"batch": {3: 1_000_000, 4: 1_000_000, 5: 300_000}, "poly
                         "stream": 10_000_000, "soft": {2: 1_000_000, 4: 1_000_000}, "soft_polyhedral": {2: 5, 4: 1}}
 QUICK: dict[str, Any] = {"batch": {3: 50_000, 4: 50_000, 5: 20_000}, "polyhedral": {3: 3, 4: 1, 5: 0}, "stream": 200_000,
                          "soft": {2: 50_000, 4: 50_000}, "soft_polyhedral": {2: 1, 4: 0}}
-#: Torsional friction of the soft-contact rows (length units of the mesh; gamma mu_tau about 0.01 on the bunny).
-SOFT_TORSION = 0.01
 STREAM_CHUNK = 100_000
 
 
@@ -47,32 +50,21 @@ def _grasps(obj: MeshObject, fingers: int, count: int, seed: int):
     return facet_grasps(obj, fingers, count, SPATIAL_FRICTION, SPATIAL_MAX_FORCE, 0.0, seed)
 
 
-def _soft(grasps):
-    """The same contacts as soft fingers with torsion :data:`SOFT_TORSION`."""
-    return Grasp(grasps.points, grasps.normals, grasps.friction, grasps.max_force, grasps.min_force, grasps.torque_scale,
-                 grasps.center, contact="soft", torsion=SOFT_TORSION)
-
-
 def _soft_rows(obj, sizes: dict, seed: int, show: bool) -> dict:
     """Soft-contact rows: verdict + d_min and verdict-only rates, force-closure share, polyhedral time."""
     rows = {}
     for fingers, count in sizes["soft"].items():
         if show:
             print(f"ellipsoid, {fingers} soft contacts, {count} grasps ...", file=sys.stderr)
-        grasps = _soft(_grasps(obj, fingers, count, seed + 10 + fingers))
-        row = {"grasps_per_second": _rate(lambda: evaluate(grasps, early_rejection=True), count),
-               "fc_only_grasps_per_second": _rate(lambda: ellipsoid_force_closure(grasps), count),
+        grasps = soft_copy(_grasps(obj, fingers, count, seed + 10 + fingers))
+        row: dict[str, float | None] = {"grasps_per_second": rate(lambda: evaluate(grasps, early_rejection=True), count),
+               "fc_only_grasps_per_second": rate(lambda: ellipsoid_force_closure(grasps), count),
                "force_closure_share": float(evaluate(grasps, early_rejection=True).force_closure.mean())}
         if sizes["soft_polyhedral"][fingers]:
-            row["polyhedral_seconds_per_grasp"] = _polyhedral_seconds(grasps, fingers, sizes["soft_polyhedral"][fingers],
-                                                                      show)
+            row["polyhedral_seconds_per_grasp"] = polyhedral_seconds(
+                grasps, sizes["soft_polyhedral"][fingers], f"{fingers} soft contacts", show)
         rows[str(fingers)] = row
     return rows
-
-
-def _rate(fn, count: int, repeats: int = 3) -> float:
-    """Median grasps per second of ``fn()`` over ``repeats`` runs (after one warm-up)."""
-    return count / median_seconds(fn, repeats=repeats, warmup=1)
 
 
 def _subprocess_seconds(code: str) -> float:
@@ -106,19 +98,6 @@ print(count, closed, seconds, peak)
 """
 
 
-def _polyhedral_seconds(grasps, fingers: int, count: int, show: bool) -> float:
-    """Mean seconds of the polyhedral baseline on the first ``count`` grasps, one at a time."""
-    times = []
-    with Progress(f"polyhedral, {fingers} contacts", count, show) as bar:
-        for i in range(count):
-            one = grasps[i]
-            start = time.perf_counter()
-            evaluate(one, "polyhedral", sides=SPATIAL_SIDES)
-            times.append(time.perf_counter() - start)
-            bar.update()
-    return float(np.mean(times))
-
-
 def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
     """Measure everything ``ellipgrasp bench`` reports; returns the figures as a dict."""
     sizes = QUICK if quick else FULL
@@ -141,13 +120,13 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
         if show:
             print(f"ellipsoid, {fingers} contacts, {count} grasps ...", file=sys.stderr)
         grasps = _grasps(obj, fingers, count, seed + fingers)
-        results["grasps_per_second"][key] = _rate(lambda: evaluate(grasps, early_rejection=True), count)
-        results["fc_only_grasps_per_second"][key] = _rate(lambda: ellipsoid_force_closure(grasps), count)
+        results["grasps_per_second"][key] = rate(lambda: evaluate(grasps, early_rejection=True), count)
+        results["fc_only_grasps_per_second"][key] = rate(lambda: ellipsoid_force_closure(grasps), count)
         part = grasps[: max(1, count // 20)]
-        results["full_values_grasps_per_second"][key] = _rate(lambda: evaluate(part), part.size, repeats=1)
+        results["full_values_grasps_per_second"][key] = rate(lambda: evaluate(part), part.size, repeats=1)
         results["force_closure_share"][key] = float(evaluate(grasps, early_rejection=True).force_closure.mean())
         if sizes["polyhedral"][fingers]:
-            poly = _polyhedral_seconds(grasps, fingers, sizes["polyhedral"][fingers], show)
+            poly = polyhedral_seconds(grasps, sizes["polyhedral"][fingers], f"{fingers} contacts", show)
             results["polyhedral_seconds_per_grasp"][key] = poly
             results["speedup_vs_polyhedral"][key] = poly * results["grasps_per_second"][key]
     results["soft"] = {"torsion": SOFT_TORSION, "rows": _soft_rows(obj, sizes, seed, show)}

@@ -22,6 +22,7 @@ from ellipgrasp.mesh import SHAPES, MeshObject, antipodal_grasps, facet_grasps, 
 from ellipgrasp.methods.compiled import COUNTS, reference_share
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
 from ellipgrasp.studies.paper import SPATIAL_FRICTION, SPATIAL_MAX_FORCE, SPATIAL_SIDES
+from ellipgrasp.studies.progress import Progress
 from ellipgrasp.studies.tables import text_table
 from ellipgrasp.studies.timing import format_seconds, median_seconds
 
@@ -45,24 +46,31 @@ def sample(obj: MeshObject, sampler: str, contacts: int, count: int, seed: int, 
     """``count`` grasps of the workload (paper friction and force bound), soft fingers if asked."""
     make = antipodal_grasps if sampler == "antipodal" else facet_grasps
     g = make(obj, contacts, count, SPATIAL_FRICTION, SPATIAL_MAX_FORCE, 0.0, seed)
-    if soft:
-        g = Grasp(g.points, g.normals, g.friction, g.max_force, g.min_force, g.torque_scale, g.center,
-                  contact="soft", torsion=SOFT_TORSION)
-    return g
+    return soft_copy(g) if soft else g
 
 
-def _rate(fn, count: int, repeats: int) -> float:
+def soft_copy(grasps: Grasp) -> Grasp:
+    """The same contacts as soft fingers with torsion :data:`SOFT_TORSION`."""
+    return Grasp(grasps.points, grasps.normals, grasps.friction, grasps.max_force, grasps.min_force,
+                 grasps.torque_scale, grasps.center, contact="soft", torsion=SOFT_TORSION)
+
+
+def rate(fn, count: int, repeats: int = 3) -> float:
+    """Median grasps per second of ``fn()`` over ``repeats`` runs (after one warm-up)."""
     return count / median_seconds(fn, repeats=repeats, warmup=1)
 
 
-def _polyhedral_seconds(grasps: Grasp, count: int) -> float | None:
+def polyhedral_seconds(grasps: Grasp, count: int, label: str = "", show: bool = False) -> float | None:
+    """Mean seconds of the polyhedral baseline on the first ``count`` grasps, one at a time (None if 0)."""
     if count == 0:
         return None
     times = []
-    for i in range(count):
-        start = time.perf_counter()
-        evaluate(grasps[i], "polyhedral", sides=SPATIAL_SIDES)
-        times.append(time.perf_counter() - start)
+    with Progress(f"polyhedral, {label}", count, show) as bar:
+        for i in range(count):
+            start = time.perf_counter()
+            evaluate(grasps[i], "polyhedral", sides=SPATIAL_SIDES)
+            times.append(time.perf_counter() - start)
+            bar.update()
     return float(np.mean(times))
 
 
@@ -76,12 +84,12 @@ def measure_workload(obj: MeshObject, sampler: str, contacts: int, sizes: dict[s
     row: dict[str, Any] = {
         "object": obj.name, "sampler": sampler, "contacts": contacts, "contact": "soft" if soft else "hard",
         "grasps": count,
-        "grasps_per_second": _rate(lambda: evaluate(grasps, early_rejection=True), count, 3),
-        "fc_only_grasps_per_second": _rate(lambda: ellipsoid_force_closure(grasps), count, 3),
-        "full_values_grasps_per_second": _rate(lambda: evaluate(part), part.size, 1),
+        "grasps_per_second": rate(lambda: evaluate(grasps, early_rejection=True), count, 3),
+        "fc_only_grasps_per_second": rate(lambda: ellipsoid_force_closure(grasps), count, 3),
+        "full_values_grasps_per_second": rate(lambda: evaluate(part), part.size, 1),
         "force_closure_share": float(np.mean(ellipsoid_force_closure(grasps))),
         "reference_share": reference_share(before),
-        "polyhedral_seconds_per_grasp": _polyhedral_seconds(grasps, sizes["polyhedral"]),
+        "polyhedral_seconds_per_grasp": polyhedral_seconds(grasps, sizes["polyhedral"]),
     }
     poly = row["polyhedral_seconds_per_grasp"]
     row["speedup_vs_polyhedral"] = poly * row["grasps_per_second"] if poly else None
