@@ -201,6 +201,35 @@ def test_confocal_root_at_the_pole_by_deflation():
     assert centre_distance(S, level) == pytest.approx(np.sqrt(level * lam[0]), rel=1e-12)
 
 
+def test_a_tangent_line_gives_the_same_d1_on_both_sides_of_rounding():
+    """A d1 line exactly tangent to the ellipsoid (diagonal S = diag(mu), level m = e - q^2 / p with
+    q = c^T A u, p = u^T A u): one ulp more or less of m changes whether the line meets the ellipsoid
+    in floating point, but both the kernel's and the reference's line distance give the tangent
+    point's -q / p. And the grasp that showed it (four contacts on a cylinder's top face, normals
+    along its axis: tangent lines by symmetry) has every value equal in the kernels and the reference."""
+    from ellipgrasp.methods._kernels.linalg import tri_factor
+    from ellipgrasp.methods._kernels.roots import line
+    from ellipgrasp.methods._measures import line_distance
+
+    mu = np.array([0.4, 0.9, 1.3, 2.0, 2.6, 3.1])
+    c = np.array([0.7, -0.2, 0.5, 0.3, -0.6, 0.4])
+    h = c / mu
+    u = h / np.linalg.norm(h)
+    p, q, e = np.sum(u * u / mu), np.sum(c * u / mu), np.sum(c * c / mu)
+    tangent = e - q * q / p
+    ip, lr = np.empty(6), np.empty(6)
+    assert tri_factor(mu.copy(), np.zeros(6), 6, 0.0, 0.0, ip, lr)
+    for level in (np.nextafter(tangent, 0.0), tangent, np.nextafter(tangent, np.inf)):
+        got = line(mu, np.zeros(6), 6, level, e, h, np.linalg.norm(h), u, ip, lr, np.empty(6))
+        assert got == pytest.approx(-q / p, rel=1e-12)
+        ref = line_distance(1.0 / mu, c, h, e, level, np.array(99.0))
+        assert ref == pytest.approx(-q / p, rel=1e-12)
+    points = np.array([[-0.020479, 0.010946, 0.06], [0.020479, -0.010946, 0.06],
+                       [-0.020479, -0.010946, 0.06], [0.002276, -0.023109, 0.06]])
+    g = Grasp(points, np.tile([0.0, 0.0, -1.0], (4, 1)), 0.5, 5.0)
+    assert_same(evaluate(g, kernel="numba"), evaluate(g, kernel="numpy"))
+
+
 def test_first_compilation_says_so_once(capsys):
     """A compilation of an ellipgrasp function prints one line on stderr, once per process; numba
     raises no such event for loads from its cache (nor for functions of other packages)."""

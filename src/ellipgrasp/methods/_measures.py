@@ -170,6 +170,8 @@ def nearest_point(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
 
 #: A combination whose smallest eigenvalue of A^-1 is below this share of the largest is flat.
 FLAT_TOLERANCE = 1e-10
+#: A line whose discriminant is within this share of q^2 of zero touches the ellipsoid (docs/method.md#homothetic-measure-d1).
+TANGENT = 1e-6
 
 
 def eigen_terms(A_inv: np.ndarray, c: np.ndarray):
@@ -210,15 +212,18 @@ def line_distance(lam, g, h, e, m, fallback):
 
     The line ``w = d h`` meets ``(w - c)^T A (w - c) = m`` where
     ``(h^T A h) d^2 - 2 (c^T A h) d + (e - m) = 0`` (Eq. 27); the nearer root's distance is
-    ``(sqrt(b^2 + a (m - e)) - b) / a``, positive inside. Where the line misses, ``-fallback``.
+    ``(sqrt(b^2 + a (m - e)) - b) / a``, positive inside. Where the line misses, ``-fallback``; a
+    discriminant within ``TANGENT b^2`` of zero is a tangent line, ``d = -b / a`` (near tangency the root
+    is ill-conditioned and rounding decides whether the line meets the ellipsoid at all).
     """
     h = h / np.linalg.norm(h, axis=-1, keepdims=True)
     a = np.sum(lam * h * h, axis=-1)
     b = np.sum(lam * g * h, axis=-1)
     disc = b * b + a * (m - e)
+    touch = np.abs(disc) <= TANGENT * b * b
     with np.errstate(invalid="ignore", divide="ignore"):
-        d = (np.sqrt(np.maximum(disc, 0.0)) - b) / a
-    return np.where(disc >= 0.0, d, -fallback)
+        d = (np.sqrt(np.where(touch, 0.0, np.maximum(disc, 0.0))) - b) / a
+    return np.where(touch | (disc >= 0.0), d, -fallback)
 
 
 def measures(A_inv: np.ndarray, c: np.ndarray, m: int, confocal: str):

@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from ellipgrasp.methods._kernels.linalg import dot, tri_factor, tri_quad, tri_solve
+from ellipgrasp.methods._measures import TANGENT
 
 MAX_ITERATIONS = 100
 
@@ -177,8 +178,11 @@ def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
 @njit(cache=True, inline="always", error_model="numpy")
 def line(a, b, D, level, e, h, hn, g, ip, lr, y):
     """Signed distance along the unit direction g from the origin to the boundary (Eq. 27 with a =
-    g^T A g, b = h.g); np.nan where the line misses (the caller puts minus the distance there)."""
+    g^T A g, b = h.g); np.nan where the line misses (the caller puts minus the distance there), a line
+    within TANGENT of touching counting as touching."""
     aa = tri_quad(ip, lr, g, y, D)
     bb = dot(h, g, D)
     disc = bb * bb + aa * (level - e)
+    if abs(disc) <= TANGENT * bb * bb:  # tangent up to rounding (the root is ill-conditioned there)
+        return -bb / aa
     return (np.sqrt(disc) - bb) / aa if disc >= 0.0 else np.nan
