@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ellipgrasp import Grasp, evaluate, polyhedral_epsilon, polyhedral_force_closure
-from ellipgrasp.methods.polyhedral import hull_epsilon, lp_force_closure
+from ellipgrasp.methods.polyhedral import hull_epsilon, l1_signed_distance, lp_force_closure
 from ellipgrasp.studies.paper import planar_study_grasp, switching_angle
 from ellipgrasp.testing import planar_pair, random_grasps, random_rotation
 
@@ -50,6 +50,43 @@ def test_lp_detects_flat_and_strictly_positive_cases():
     assert lp_force_closure([square])
     assert not lp_force_closure([square + [1.0, 0.0]])  # origin on the boundary
     assert not lp_force_closure([np.array([[1.0, 0.0], [-1.0, 0.0]])])
+
+
+def test_l1_distance_closed_forms():
+    """The square [-1, 1]^2 holds the L1 ball of radius 1 (Euclidean inradius 1); the diamond
+    conv{+-2 e_k} holds radius 2 (Euclidean sqrt 2: the sqrt(D) end of the sandwich); shifted by 3
+    along x the square is at L1 (and Euclidean) distance 2, the diamond shifted by (3, 3) at 4
+    (Euclidean 4 / sqrt 2); the origin on an edge gives 0."""
+    square = np.array([[1.0, 1], [1, -1], [-1, 1], [-1, -1]])
+    diamond = 2.0 * np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]])
+    assert l1_signed_distance([square]) == pytest.approx(1.0, rel=1e-9)
+    assert l1_signed_distance([diamond]) == pytest.approx(2.0, rel=1e-9)
+    assert l1_signed_distance([square + [3.0, 0.0]]) == pytest.approx(-2.0, rel=1e-9)
+    assert l1_signed_distance([diamond + [3.0, 3.0]]) == pytest.approx(-4.0, rel=1e-9)
+    assert l1_signed_distance([square + [1.0, 0.0]]) == 0.0
+    # a Minkowski sum of two groups: [-1, 1]^2 + diamond holds the L1 ball of radius 1 + 2
+    assert l1_signed_distance([square, diamond]) == pytest.approx(3.0, rel=1e-9)
+
+
+def test_lp_quality_is_the_l1_distance_between_epsilon_and_sqrt_d_epsilon():
+    """test="lp" builds no hull: its quality is the signed L1 distance, which brackets the hull's
+    epsilon (inside: eps <= q <= sqrt(6) eps; outside, with a minimum force: -sqrt(6) d <= q <= -d),
+    with the verdicts of the hull; and it scales with the force bounds."""
+    g = random_grasps(16, 3, seed=21)
+    rng = np.random.default_rng(5)
+    g = Grasp(g.points, g.normals, MU, F, np.where(rng.random((16, 3)) < 0.5, 0.0, 1.5))
+    hull = evaluate(g, "polyhedral")
+    lp = evaluate(g, "polyhedral", test="lp")
+    np.testing.assert_array_equal(lp.force_closure, hull.force_closure)
+    e, q = hull.quality, lp.quality
+    assert np.any(e > 0) and np.any(e < 0)
+    inside, outside = e > 0, e < 0
+    assert np.all(q[inside] >= e[inside] * (1 - 1e-7)) and np.all(q[inside] <= np.sqrt(6) * e[inside] * (1 + 1e-7))
+    assert np.all(q[outside] <= e[outside] * (1 - 1e-7)) and np.all(q[outside] >= np.sqrt(6) * e[outside] * (1 + 1e-7))
+    np.testing.assert_array_equal(q[e == 0], 0.0)
+    doubled = evaluate(Grasp(g.points, g.normals, MU, 2 * F, 2 * g.min_force), "polyhedral", test="lp")
+    np.testing.assert_allclose(doubled.quality, 2 * q, rtol=1e-7, atol=1e-9)
+    assert "epsilon" not in lp.extras and np.array_equal(lp.l1_distance, q)
 
 
 def test_inscribed_below_circumscribed_and_growing_with_sides():

@@ -62,7 +62,7 @@ def evaluate(grasp: Grasp, method: Method = "ellipsoid", **options: Any) -> Eval
     **options
         The method's options. ``"ellipsoid"``: ``cone="paper" | "single" | [(offset, tangential,
         normal), ...]``, ``space="wrench" | "force"``, ``confocal="exact" | "paper"``.
-        ``"polyhedral"``: ``sides=6``, ``norm="linf" | "l1"``, ``space``, ``test="hull" | "lp"``,
+        ``"polyhedral"``: ``sides=6``, ``norm="linf" | "l1"``, ``space``, ``test="hull" | "lp"`` (no hull: L1 distance),
         ``circumscribed=False``.
 
     Returns

@@ -19,13 +19,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
 from ellipgrasp._validate import require_bool, require_choice, require_int
 from ellipgrasp.choices import NORMS, SPACES, TESTS, Norm, Space, Test
 from ellipgrasp.cones import pyramid_vertices
 from ellipgrasp.grasp import Grasp
+from ellipgrasp.methods._pool import map_grasps
+from ellipgrasp.methods.polyhedral_lp import l1_signed_distance, lp_force_closure
 from ellipgrasp.result import Evaluation
 from ellipgrasp.units import unit_free
 from ellipgrasp.wrench import circular_maps
@@ -187,57 +188,33 @@ def polytope_distance(groups: list[np.ndarray]) -> float | None:
     return float(np.linalg.norm(x[1:1 + D])) if outcome == "solved" else None
 
 
-def lp_force_closure(groups: list[np.ndarray]) -> bool:
-    """Whether the origin is interior to the Minkowski sum of conv(group) over groups.
+def _groups(vertices: np.ndarray, norm: str) -> list[np.ndarray]:
+    """One grasp's (m, V, D) vertices as the LP's groups: one per contact (L-infinity) or one (L1)."""
+    return list(vertices) if norm == "linf" else [vertices.reshape(-1, vertices.shape[-1])]
 
-    One group gives the hull of its points (the L1 GWS). LP (HiGHS): maximise delta subject to
-    ``sum_q lambda_q v_q = 0``, ``sum over each group = 1``, ``lambda >= delta``; the origin lies in
-    the sum of the relative interiors iff delta > 0, and that is the interior iff the sum is
-    full-dimensional (the rank of the groups' vertex differences is D).
 
-    Parameters
-    ----------
-    groups : list of (V_i, D) float arrays.
-    """
-    D = groups[0].shape[1]
-    diffs = np.concatenate([g[1:] - g[:1] for g in groups], axis=0)
-    scale = max(float(np.max(np.abs(np.concatenate(groups)))), 1e-300)
-    if diffs.shape[0] < D or np.linalg.matrix_rank(diffs / scale, tol=1e-9) < D:
-        return False
-    sizes = [len(g) for g in groups]
-    n = sum(sizes)
-    points = np.concatenate(groups, axis=0) / scale  # (n, D)
-    # variables: lambda (n), delta (1); minimise -delta
-    cost = np.zeros(n + 1)
-    cost[-1] = -1.0
-    eq = np.zeros((D + len(groups), n + 1))
-    eq[:D, :n] = points.T
-    start = 0
-    for row, size in enumerate(sizes):
-        eq[D + row, start : start + size] = 1.0
-        start += size
-    rhs = np.concatenate([np.zeros(D), np.ones(len(groups))])
-    ub = np.hstack([-np.eye(n), np.ones((n, 1))])  # delta - lambda <= 0
-    result = linprog(cost, A_ub=ub, b_ub=np.zeros(n), A_eq=eq, b_eq=rhs,
-                     bounds=[(0, None)] * n + [(None, 1.0)], method="highs")
-    return bool(result.status == 0 and -result.fun > 1e-9)
+def _epsilon(vertices: np.ndarray, norm: Norm) -> float:
+    """Signed distance of one grasp: the hull's inradius inside; outside, minus the distance from the
+    origin to the GWS (the hull's largest facet violation only where the distance program fails)."""
+    epsilon = hull_epsilon(gws_points(vertices, norm))
+    if epsilon < 0.0:
+        distance = polytope_distance(_groups(vertices, norm))
+        if distance is not None:
+            return -distance
+    return epsilon
 
 
 def _epsilons(vertices: np.ndarray, norm: Norm) -> np.ndarray:
-    """(B,) signed distances: the hull's inradius inside; outside, minus the distance from the origin
-    to the GWS (the hull's largest facet violation only where the distance program fails)."""
-    out = np.array([hull_epsilon(gws_points(v, norm)) for v in vertices])
-    for b in np.flatnonzero(out < 0.0):
-        groups = list(vertices[b]) if norm == "linf" else [vertices[b].reshape(-1, vertices.shape[-1])]
-        distance = polytope_distance(groups)
-        if distance is not None:
-            out[b] = -distance
-    return out
+    """(B,) signed distances (:func:`_epsilon`), the grasps spread over the cores."""
+    return np.array(map_grasps(lambda v: _epsilon(v, norm), vertices), dtype=np.float64)
 
 
 def _lp_verdicts(vertices: np.ndarray, norm: str) -> np.ndarray:
-    groups = (list(v) if norm == "linf" else [v.reshape(-1, v.shape[-1])] for v in vertices)
-    return np.array([lp_force_closure(g) for g in groups], dtype=bool)
+    return np.array(map_grasps(lambda v: lp_force_closure(_groups(v, norm)), vertices), dtype=bool)
+
+
+def _l1_distances(vertices: np.ndarray, norm: str) -> np.ndarray:
+    return np.array(map_grasps(lambda v: l1_signed_distance(_groups(v, norm)), vertices), dtype=np.float64)
 
 
 def polyhedral_epsilon(grasp: Grasp, sides: int | None = None, norm: Norm = "linf", space: Space = "wrench",
@@ -259,7 +236,7 @@ def polyhedral_force_closure(grasp: Grasp, sides: int | None = None, norm: Norm 
     return _lp_verdicts(vertices, norm).reshape(grasp.batch_shape)
 
 
-@unit_free(force_extras=("epsilon",))
+@unit_free(force_extras=("epsilon", "l1_distance"))
 def evaluate_polyhedral(
     grasp: Grasp,
     sides: int | None = None,
@@ -277,13 +254,16 @@ def evaluate_polyhedral(
         for planar grasps, whose cone is exactly its 2 edges).
     norm : ``"linf"`` (Minkowski sum, the paper's reference) or ``"l1"`` (hull of the union).
     space : ``"wrench"`` or ``"force"``.
-    test : ``"hull"`` (force closure iff epsilon > 0) or ``"lp"`` (the exact LP test).
+    test : ``"hull"`` (force closure iff epsilon > 0, epsilon from the hull) or ``"lp"`` (no hull:
+        the signed L1 distance to the boundary by LP, positive exactly where the origin is interior,
+        between epsilon and sqrt(D) epsilon; much faster beyond 3 contacts).
     circumscribed : use the pyramid that contains the circular cone instead of the inscribed one.
 
     Returns
     -------
     Evaluation with ``quality`` = epsilon (signed) and extras ``epsilon`` and ``points`` (the number
-    of hull input points per grasp).
+    of hull input points per grasp); with ``test="lp"``, ``quality`` = the L1 distance and extras
+    ``l1_distance`` and ``points``. Batches run over the cores (threads: qhull and HiGHS release the GIL).
     """
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", SPACES)
@@ -292,19 +272,20 @@ def evaluate_polyhedral(
     sides = checked_sides(grasp, sides, norm)
     batch = grasp.batch_shape
     vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)  # (B, m, V, D)
-    epsilon = _epsilons(vertices, norm).reshape(batch)
-    if test == "lp":
-        verdict = _lp_verdicts(vertices, norm).reshape(batch)
-    else:
-        verdict = epsilon > 0.0
     options = {"sides": sides, "norm": norm, "space": space, "test": test, "circumscribed": bool(circumscribed)}
     m, V = vertices.shape[1:3]
-    extras = {"epsilon": epsilon, "points": V**m if norm == "linf" else V * m}
-    return Evaluation(np.asarray(verdict), np.asarray(epsilon), "polyhedral", options, extras)
+    points = V**m if norm == "linf" else V * m
+    if test == "lp":
+        l1 = _l1_distances(vertices, norm).reshape(batch)  # > 0 exactly where the origin is interior
+        return Evaluation(np.asarray(l1 > 0.0), np.asarray(l1), "polyhedral", options, {"l1_distance": l1, "points": points})
+    epsilon = _epsilons(vertices, norm).reshape(batch)
+    extras = {"epsilon": epsilon, "points": points}
+    return Evaluation(np.asarray(epsilon > 0.0), np.asarray(epsilon), "polyhedral", options, extras)
 
 
 __all__ = [
     "evaluate_polyhedral",
+    "l1_signed_distance",
     "gws_points",
     "hull_epsilon",
     "lp_force_closure",
