@@ -86,3 +86,33 @@ def test_epsilon_converged_on_a_bunny_grasp_with_a_narrow_basin():
 
     g = facet_grasps(bunny_object(), 4, 600, 0.5, 5.0, seed=7)[551]
     assert float(evaluate(g, "exact").epsilon) == pytest.approx(0.516680, rel=1e-3)
+
+
+@pytest.mark.parametrize("case", ["spatial", "l1", "planar", "soft", "min_force"])
+def test_compiled_search_equals_the_numpy_reference(case):
+    """The compiled direction search (default kernel) and the numpy reference give the same
+    verdicts, epsilons and directions (the same seeded samples and proposals; values to 1e-12):
+    hard and soft contacts, both norms, planar grasps and minimum forces, in batches and alone."""
+    g = random_grasps(12, 4, seed=31)
+    options: dict = {"samples": 3000, "starts": 12, "rounds": 30}
+    if case == "l1":
+        options["norm"] = "l1"
+    elif case == "planar":
+        rng = np.random.default_rng(4)
+        angle = rng.uniform(0, 2 * np.pi, (12, 3))
+        points = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+        normals = -points + 0.3 * rng.normal(size=points.shape)
+        g = Grasp(points, normals / np.linalg.norm(normals, axis=-1, keepdims=True), 0.5, 5.0)
+    elif case == "soft":
+        g = Grasp(g.points, g.normals, 0.5, 5.0, contact="soft", torsion=0.05)
+    elif case == "min_force":
+        g = Grasp(g.points, g.normals, 0.5, 5.0, np.tile([0.0, 1.0, 0.5, 0.0], (12, 1)))
+    fast = evaluate(g, "exact", **options)
+    slow = evaluate(g, "exact", kernel="numpy", **options)
+    assert fast.options["kernel"] == "numba" and slow.options["kernel"] == "numpy"
+    np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
+    assert 0 < np.sum(slow.force_closure) < g.size or case == "min_force"
+    np.testing.assert_allclose(fast.epsilon, slow.epsilon, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fast.direction, slow.direction, rtol=1e-9, atol=1e-9)
+    alone = evaluate(g[3], "exact", **options)
+    assert float(alone.epsilon) == pytest.approx(float(fast.epsilon[3]), rel=1e-12, abs=1e-12)

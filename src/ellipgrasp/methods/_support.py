@@ -122,7 +122,7 @@ def search(data, norm, samples, starts, rounds, seed):
         args = (G[part], n[part], mu[part], fmax[part], fmin[part])
         U = np.broadcast_to(U0, (G[part].shape[0],) + U0.shape)
         h0 = support(*args, U, norm)  # (b, N)
-        pick = np.argpartition(h0, K - 1, axis=1)[:, :K]
+        pick = np.argsort(h0, axis=1, kind="stable")[:, :K]  # the K lowest, in an order the kernels share
         all_h[part], all_u[part] = local_search(args, np.take_along_axis(U, pick[..., None], axis=1),
                                                 np.take_along_axis(h0, pick, axis=1), norm, rounds, 0.2, 24, seed)
     return all_h, all_u

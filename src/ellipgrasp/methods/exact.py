@@ -22,7 +22,7 @@ import numpy as np
 from scipy import sparse
 
 from ellipgrasp._validate import require_choice, require_int
-from ellipgrasp.choices import BOUNDS, NORMS, SPACES, Bound, Norm, Space
+from ellipgrasp.choices import BOUNDS, KERNELS, NORMS, SPACES, Bound, Kernel, Norm, Space
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._conic import clarabel_solve
 from ellipgrasp.methods._support import (
@@ -33,6 +33,7 @@ from ellipgrasp.methods._support import (
     search_directions,
     search_options,
     support,
+    support_data,
     support_function,
 )
 from ellipgrasp.methods.polyhedral import checked_sides, evaluate_polyhedral
@@ -109,6 +110,15 @@ def _polish(G, n, tangents, mu, fmax, fmin, u, norm, iterations=12, tol=1e-12):
     return h, u
 
 
+def _search(data, norm, samples, starts, rounds, seed, kernel):
+    """The direction search: compiled (``methods._kernels.support``) or the numpy reference."""
+    if kernel == "numpy":
+        return search(data, norm, samples, starts, rounds, seed)
+    from ellipgrasp.methods._kernels.support import compiled_search
+
+    return compiled_search(*support_data(data), samples, starts, rounds, seed, norm)
+
+
 @unit_free(force_extras=("epsilon", "epsilon_lower", "gap", "radius"))
 def evaluate_exact(
     grasp: Grasp,
@@ -121,6 +131,7 @@ def evaluate_exact(
     bound: Bound = "axes",
     sides: int | None = None,
     seed: int = 0,
+    kernel: Kernel = "auto",
 ) -> Evaluation:
     """Exact force closure and epsilon of true circular cones.
 
@@ -136,6 +147,8 @@ def evaluate_exact(
     bound : ``"axes"`` (the SOCP's cross-polytope inradius r / sqrt(D), free) or ``"pyramid"``
         (also the inscribed pyramid's qhull epsilon with ``sides`` edges, default 8; the larger is
         kept); ``sides`` is an error with ``bound="axes"``.
+    kernel : ``"auto"`` or ``"numba"`` (the direction search compiled, grasps over the cores) or
+        ``"numpy"`` (the reference it is tested against).
 
     Returns
     -------
@@ -147,6 +160,7 @@ def evaluate_exact(
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", SPACES)
     require_choice(bound, "bound", BOUNDS)
+    require_choice(kernel, "kernel", KERNELS)
     samples, starts, rounds, seed = search_options(samples, starts, rounds, seed)
     polish = require_int(polish, "polish", 0, MAX_STARTS)
     if sides is not None and bound != "pyramid":
@@ -157,7 +171,7 @@ def evaluate_exact(
     radius = radii(data, norm).reshape(grasp.batch_shape)
     scale = np.max(grasp.max_force, axis=-1)
     verdict = radius > FC_TOLERANCE * scale
-    values, directions = search(data, norm, samples, starts, rounds, seed)
+    values, directions = _search(data, norm, samples, starts, rounds, seed, kernel)
     order = np.argsort(values, axis=1)  # polish the best starts of the force-closure grasps (different basins)
     for b in np.flatnonzero(verdict.reshape(-1)) if polish else ():
         G, n, tangents, mu, fmax, fmin = (x[b] for x in data)
@@ -177,7 +191,8 @@ def evaluate_exact(
         lower = np.maximum(lower, pyramid)
     lower = np.minimum(lower, epsilon)
     options = {"norm": norm, "space": space, "samples": samples, "starts": starts, "rounds": rounds,
-               "polish": polish, "bound": bound, "sides": sides, "seed": seed}
+               "polish": polish, "bound": bound, "sides": sides, "seed": seed,
+               "kernel": "numpy" if kernel == "numpy" else "numba"}
     extras = {"epsilon": epsilon, "epsilon_lower": lower, "gap": epsilon - lower, "radius": radius,
               "direction": direction}
     return Evaluation(np.asarray(verdict), np.asarray(epsilon), "exact", options, extras)

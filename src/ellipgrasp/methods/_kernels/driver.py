@@ -101,14 +101,14 @@ THREADS = max(1, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))
 _POOL: list[ThreadPoolExecutor] = []
 
 
-def _threaded(kernel, B: int, args: tuple) -> int:
+def _threaded(kernel, B: int, args: tuple, grain: int = 256) -> int:
     """kernel(start, stop, *args) over parts of 0..B-1 on :data:`THREADS` threads (four parts per
-    thread, so that uneven parts even out); returns the summed flagged counts. Threads instead of a
-    numba prange: a parallel function re-optimises every kernel it calls when it is compiled, which
-    cost up to half a minute more on a machine's first batch."""
+    thread, so that uneven parts even out, each of at least ``grain`` items); returns the summed
+    flagged counts. Threads instead of a numba prange: a parallel function re-optimises every kernel
+    it calls when it is compiled, which cost up to half a minute more on a machine's first batch."""
     if not _POOL:
         _POOL.append(ThreadPoolExecutor(THREADS, thread_name_prefix="ellipgrasp"))
-    parts = min(4 * THREADS, max(1, B // 256))
+    parts = min(4 * THREADS, max(1, B // grain))
     bounds = [B * i // parts for i in range(parts + 1)]
     futures = [_POOL[0].submit(kernel, bounds[i], bounds[i + 1], *args) for i in range(parts)]
     return sum(int(f.result()) for f in futures)

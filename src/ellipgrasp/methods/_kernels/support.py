@@ -1,0 +1,165 @@
+"""Compiled direction search of the exact method: the support function h(u) of the true circular
+cones' GWS, its values on the sampled directions, and the (1+P) evolution strategy on the sphere from
+the best of them (the numpy reference: ``methods._support.search``; formulas: docs/references.md).
+One grasp at a time, grasps over threads (the kernels release the GIL)."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from numba import njit
+
+from ellipgrasp.methods._kernels.driver import THREADS, _threaded
+from ellipgrasp.methods._support import sample_directions
+
+#: Proposals per round and the first step (rad) of the local search, as in the reference.
+PROPOSALS = 24
+FIRST_STEP = 0.2
+#: Noise drawn per block of rounds (doubles): memory stays bounded for any rounds and starts.
+NOISE_BLOCK = 2_000_000
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def support_values(Gt, gn, mu, fmax, fmin, T, l1, out, s, vv, vn):
+    """h of one grasp in P directions side by side: Gt (m, d, D) the maps G_i^T, gn (m, D) = G_i n_i,
+    mu/fmax/fmin (m,), T (D, P) the directions as columns; out, s, vv, vn (P,) (out: the values)."""
+    m, d, D = Gt.shape
+    P = T.shape[1]
+    for p in range(P):
+        out[p] = -np.inf if l1 else 0.0
+    for i in range(m):
+        for p in range(P):
+            vv[p] = 0.0
+            vn[p] = 0.0
+        for k in range(d):
+            for p in range(P):
+                s[p] = 0.0
+            for j in range(D):
+                g = Gt[i, k, j]
+                for p in range(P):
+                    s[p] += g * T[j, p]
+            for p in range(P):
+                vv[p] += s[p] * s[p]
+        for j in range(D):
+            g = gn[i, j]
+            for p in range(P):
+                vn[p] += g * T[j, p]
+        a, top, bottom = mu[i], fmax[i], fmin[i]
+        for p in range(P):
+            sigma = vn[p] + a * np.sqrt(max(vv[p] - vn[p] * vn[p], 0.0))
+            h = top * sigma if sigma > 0.0 else bottom * sigma
+            out[p] = max(out[p], h) if l1 else out[p] + h
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _starts_range(b0, b1, Gt, gn, mu, fmax, fmin, U0T, l1, u, hu):
+    """For grasps b0..b1-1: h on every sampled direction (U0T (D, N), columns), the K = u.shape[1]
+    lowest (in the order of a stable sort) into u (B, K, D) and hu (B, K)."""
+    D, N = U0T.shape
+    K = u.shape[1]
+    h0, s, vv, vn = np.empty(N), np.empty(N), np.empty(N), np.empty(N)
+    for b in range(b0, b1):
+        support_values(Gt[b], gn[b], mu[b], fmax[b], fmin[b], U0T, l1, h0, s, vv, vn)
+        order = np.argsort(h0, kind="mergesort")
+        for k in range(K):
+            for i in range(D):
+                u[b, k, i] = U0T[i, order[k]]
+            hu[b, k] = h0[order[k]]
+    return 0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _rounds_range(b0, b1, Gt, gn, mu, fmax, fmin, noise, l1, u, hu, step):
+    """A block of rounds of the local search for grasps b0..b1-1: noise (R, K, D, P) (each round's
+    proposals as columns); u, hu and step (B, K) are updated in place. A start whose step fell below
+    1e-9 stays put."""
+    R, K, D, P = noise.shape
+    T = np.empty((D, P))
+    h, s, vv, vn, norm = np.empty(P), np.empty(P), np.empty(P), np.empty(P), np.empty(P)
+    for b in range(b0, b1):
+        for k in range(K):
+            for r in range(R):
+                size = step[b, k]
+                if size < 1e-9:
+                    break
+                for p in range(P):
+                    norm[p] = 0.0
+                for i in range(D):
+                    x = u[b, k, i]
+                    for p in range(P):
+                        T[i, p] = x + size * noise[r, k, i, p]
+                        norm[p] += T[i, p] * T[i, p]
+                for p in range(P):
+                    norm[p] = np.sqrt(norm[p])
+                for i in range(D):
+                    for p in range(P):
+                        T[i, p] /= norm[p]
+                support_values(Gt[b], gn[b], mu[b], fmax[b], fmin[b], T, l1, h, s, vv, vn)
+                j = 0
+                for p in range(1, P):
+                    if h[p] < h[j]:
+                        j = p
+                if h[j] < hu[b, k]:
+                    for i in range(D):
+                        u[b, k, i] = T[i, j]
+                    hu[b, k] = h[j]
+                    step[b, k] = min(size * 1.5, 0.5)
+                else:
+                    step[b, k] = size * 0.5
+    return 0
+
+
+def _over_grasps(kernel, B: int, args: tuple) -> None:
+    """kernel(0, B, *args), its grasps over the threads when there are several (each takes about a
+    millisecond, so one grasp a part is worth a thread)."""
+    if B > 1 and THREADS > 1:
+        _threaded(kernel, B, args, grain=1)
+    else:
+        kernel(0, B, *args)
+
+
+@functools.lru_cache(maxsize=8)
+def _noise(seed: int, rounds: int, K: int, D: int) -> tuple[np.ndarray, ...]:
+    """The local search's proposals, (R, K, D, P) blocks of rounds, drawn from the seeded stream in
+    the reference's order (one (K, P, D) draw a round); the same for every grasp, so kept."""
+    rng = np.random.default_rng(seed)
+    block = max(1, NOISE_BLOCK // (K * PROPOSALS * D))
+    blocks = []
+    for first in range(0, rounds, block):
+        noise = rng.normal(size=(min(block, rounds - first), K, PROPOSALS, D))
+        blocks.append(_readonly(np.ascontiguousarray(np.swapaxes(noise, -1, -2))))
+    return tuple(blocks)
+
+
+@functools.lru_cache(maxsize=8)
+def _sampled(samples: int, D: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The reference's sampled directions (N, D) and their columns (D, N), kept per (samples, D, seed)."""
+    U0 = _readonly(sample_directions(samples, D, seed))
+    return U0, _readonly(np.ascontiguousarray(U0.T))
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+def compiled_search(G, n, mu, fmax, fmin, samples: int, starts: int, rounds: int, seed: int, norm: str):
+    """The reference's search (``methods._support.search``) compiled: G (B, m, D, d), n (B, m, d),
+    mu/fmax/fmin (B, m); returns (B, K) values and (B, K, D) directions. The sampled directions and
+    the noise come from the same seeded streams."""
+    B, m, D, d = G.shape
+    Gt = np.ascontiguousarray(np.swapaxes(G, -1, -2))
+    gn = np.ascontiguousarray(np.einsum("bmDd,bmd->bmD", G, n))
+    mu, fmax, fmin = (np.ascontiguousarray(x, dtype=np.float64) for x in (mu, fmax, fmin))
+    U0, columns = _sampled(samples, D, seed)
+    K = min(starts, len(U0))
+    l1 = norm == "l1"
+    u, hu = np.empty((B, K, D)), np.empty((B, K))
+    _over_grasps(_starts_range, B, (Gt, gn, mu, fmax, fmin, columns, l1, u, hu))
+    step = np.full((B, K), FIRST_STEP)
+    for noise in _noise(seed, rounds, K, D):
+        if np.all(step < 1e-9):
+            break
+        _over_grasps(_rounds_range, B, (Gt, gn, mu, fmax, fmin, noise, l1, u, hu, step))
+    return hu, u
