@@ -116,7 +116,8 @@ def _search(data, norm, samples, starts, rounds, seed, kernel):
         return search(data, norm, samples, starts, rounds, seed)
     from ellipgrasp.methods._kernels.support import compiled_search
 
-    return compiled_search(*support_data(data), samples, starts, rounds, seed, norm)
+    G, n, mu, fmax, fmin = support_data(data)
+    return compiled_search(G, n, mu, fmax, fmin, samples, starts, rounds, seed, norm)
 
 
 @unit_free(force_extras=("epsilon", "epsilon_lower", "gap", "radius"))
