@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ellipgrasp import evaluate
+from ellipgrasp import Grasp, evaluate
 from ellipgrasp.cones import resolve_cone
 from ellipgrasp.methods.exact import support_function
 from ellipgrasp.methods.gws import contact_terms
@@ -53,3 +53,31 @@ def test_certified_ball_lies_inside_the_exact_gws():
     U /= np.linalg.norm(U, axis=1, keepdims=True)
     h = support_function(g[np.flatnonzero(ok)], U)  # the ball of radius r lies inside iff h(u) >= r
     assert np.all(h.min(axis=1) >= ev.certificate_radius[ok] - 1e-12)
+
+
+@pytest.mark.parametrize("case", ["hard", "soft", "min_force"])
+def test_compiled_scalings_equal_the_numpy_reference(case):
+    """The compiled scaling searches (default kernel) find the reference's scalings, so the inner
+    ellipsoids' distances agree to rounding and the verdicts are equal; the certificate's final
+    weights stop on a 1e-10 change of phi, where LAPACK's and the kernel's solves may take one
+    iteration more or less, so its radius agrees to 1e-5 (either is certified)."""
+    g = random_grasps(60, 4, seed=44)
+    if case == "soft":
+        g = Grasp(g.points, g.normals, 0.5, 5.0, contact="soft", torsion=0.05)
+    elif case == "min_force":
+        g = Grasp(g.points, g.normals, 0.5, 5.0, np.tile([0.0, 1.0, 0.5, 0.0], (60, 1)))
+    fast, slow = evaluate(g, "sound"), evaluate(g, "sound", kernel="numpy")
+    assert fast.options["kernel"] == "numba" and slow.options["kernel"] == "numpy"
+    np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
+    assert 0 < np.sum(slow.force_closure) < g.size
+    for kind in ("threshold", "sqrt", "certificate"):
+        np.testing.assert_allclose(fast.extras[f"{kind}_scalings"], slow.extras[f"{kind}_scalings"], rtol=1e-9)
+    for kind in ("threshold", "sqrt"):
+        np.testing.assert_allclose(fast.extras[f"{kind}_distance"], slow.extras[f"{kind}_distance"], rtol=1e-9,
+                                   atol=1e-12)
+    ok = np.isfinite(slow.certificate_radius)
+    np.testing.assert_array_equal(np.isfinite(fast.certificate_radius), ok)
+    np.testing.assert_allclose(fast.certificate_radius[ok], slow.certificate_radius[ok], rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(fast.quality, slow.quality, rtol=1e-5, atol=1e-9)
+    alone = evaluate(g[7], "sound")
+    assert float(alone.quality) == pytest.approx(float(fast.quality[7]), rel=1e-12, abs=1e-12)

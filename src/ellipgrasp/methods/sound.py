@@ -55,7 +55,7 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_choice, require_int
-from ellipgrasp.choices import INNER, SPACES, Inner, Space
+from ellipgrasp.choices import INNER, KERNELS, SPACES, Inner, Kernel, Space
 from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._measures import signed_distance
@@ -113,7 +113,7 @@ def _inner_value(t, c_i, M_i, R_i, kind):
     return np.where(np.isfinite(value), value, np.inf)
 
 
-def _certificate(t, c_i, M_i, R_i):
+def _certificate(t, c_i, M_i, R_i, kernel="numpy"):
     """Certified inscribed radius of the origin in sum_i t_i E_i (<= 0 where not certified).
 
     With beta from :func:`optimal_weights` and x = (sum_i M_i / beta_i)^-1 c, the points
@@ -124,7 +124,12 @@ def _certificate(t, c_i, M_i, R_i):
     inner ellipsoids): the radius ``(1 - rho) r - |residual|`` is certified.
     """
     c, M = _scaled(t, c_i, M_i)
-    beta, _, S = optimal_weights(M, c)
+    if kernel == "numpy":
+        beta, _, S = optimal_weights(M, c)
+    else:
+        from ellipgrasp.methods._kernels.scalings import compiled_weights
+
+        beta, _, S = compiled_weights(M, c)
     x = solve_symmetric(S, c)
     residual = np.linalg.norm(np.einsum("bDE,bE->bD", S, x) - c, axis=-1)
     rho = (np.sqrt(np.maximum(np.einsum("bD,bmDE,bE->bm", x, M, x), 0.0)) / beta).max(axis=-1)
@@ -133,8 +138,32 @@ def _certificate(t, c_i, M_i, R_i):
     return np.where(np.isfinite(rho) & (rho < 1.0), (1.0 - rho) * ball - residual, -np.inf)
 
 
+def _scalings(kind, c_i, M_i, R_i, lowest, skip, rounds, kernel):
+    """(B, m) scalings t of each grasp for one inner kind, compiled or by the numpy reference (which
+    searches every grasp and then puts t = 1 where ``skip``)."""
+    B, m = c_i.shape[:2]
+    if not rounds:
+        return np.ones((B, m))
+    if kernel != "numpy":
+        from ellipgrasp.methods._kernels import scalings
+
+        code = {"threshold": scalings.THRESHOLD, "sqrt": scalings.SQRT, "certificate": scalings.CERTIFICATE}[kind]
+        return scalings.compiled_scalings(code, c_i, M_i, R_i, lowest, skip, rounds)
+    if kind == "certificate":
+        def objective(t):
+            centers, shapes = _scaled(t, c_i, M_i)
+            return optimal_weights(shapes, centers, iterations=30)[1]
+    else:
+        def objective(t):
+            return _inner_value(t, c_i, M_i, R_i, kind)
+    t = search_scalings(objective, B, m, rounds, lowest)
+    t[skip] = 1.0
+    return t
+
+
 @unit_free(force_extras=("threshold_distance", "sqrt_distance", "certificate_radius", "rounding_margin"))
-def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", scaling_rounds: int = 8) -> Evaluation:
+def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", scaling_rounds: int = 8,
+                   kernel: Kernel = "auto") -> Evaluation:
     """Force closure and quality that are never optimistic against the exact circular cones.
 
     Parameters
@@ -146,6 +175,9 @@ def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", 
         into points of the scaled contacts' ellipsoids, :func:`_certificate`).
     scaling_rounds : rounds of the search for per-contact scalings t_i in (0, 1] of the ellipsoids
         (``t_i E_i`` still lies in the cone; 0: no scaling, t = 1).
+    kernel : ``"auto"`` or ``"numba"`` (the scaling searches compiled, grasps over the cores) or
+        ``"numpy"`` (the reference). Any scalings keep the guarantee: the distances are computed
+        from them afterwards, by the same code for both.
 
     Returns
     -------
@@ -158,6 +190,7 @@ def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", 
     require_choice(space, "space", SPACES)
     require_choice(inner, "inner", INNER)
     scaling_rounds = require_int(scaling_rounds, "scaling_rounds", 0, 1000)
+    require_choice(kernel, "kernel", KERNELS)
     flat = grasp.reshape(-1)
     centers, shapes = contact_terms(flat, resolve_cone("single"), space)  # (B, m, 1, D), (B, m, 1, D, D)
     c_i, M_i = centers[:, :, 0], shapes[:, :, 0]
@@ -173,24 +206,16 @@ def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", 
     for kind in ("threshold", "sqrt"):
         if inner not in ("all", kind):
             continue
-        B, m = c_i.shape[:2]
-        t = (search_scalings(lambda t: _inner_value(t, c_i, M_i, R_i, kind), B, m, scaling_rounds, lowest)
-             if scaling_rounds else np.ones(c_i.shape[:2]))
-        t[no_search] = 1.0
+        t = _scalings(kind, c_i, M_i, R_i, lowest, no_search, scaling_rounds, kernel)
         c, A_inv = _inner_ellipsoid(t, c_i, M_i, R_i, kind)
         d = signed_distance(A_inv, c)
         extras[f"{kind}_distance"] = d.reshape(batch)
         extras[f"{kind}_scalings"] = t.reshape(batch + t.shape[-1:])
         best = np.maximum(best, d)
     if inner in ("all", "certificate"):
-        B, m = c_i.shape[:2]
-        def phi(t):
-            centers, shapes = _scaled(t, c_i, M_i)
-            return optimal_weights(shapes, centers, iterations=30)[1]
-
-        t = search_scalings(phi, B, m, scaling_rounds, lowest) if scaling_rounds else np.ones((B, m))
-        t[no_search] = 1.0
-        d = _certificate(t, c_i, M_i, R_i)
+        m = c_i.shape[1]
+        t = _scalings("certificate", c_i, M_i, R_i, lowest, no_search, scaling_rounds, kernel)
+        d = _certificate(t, c_i, M_i, R_i, kernel)
         extras["certificate_radius"] = d.reshape(batch)
         extras["certificate_scalings"] = t.reshape(batch + (m,))
         best = np.maximum(best, d)
@@ -202,7 +227,8 @@ def evaluate_sound(grasp: Grasp, space: Space = "wrench", inner: Inner = "all", 
     margin = ROUNDING_MARGIN * flat.contact_count * wrench_radius(flat, space, G)
     extras["rounding_margin"] = margin.reshape(batch)
     quality = (best - margin).reshape(batch)
-    options = {"space": space, "inner": inner, "scaling_rounds": scaling_rounds}
+    options = {"space": space, "inner": inner, "scaling_rounds": scaling_rounds,
+               "kernel": "numpy" if kernel == "numpy" else "numba"}
     return Evaluation(np.asarray(quality > 0.0), np.asarray(quality), "sound", options, extras)
 
 
