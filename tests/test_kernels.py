@@ -162,12 +162,16 @@ def test_symmetric_objects_need_no_reference_and_match_it(shape, sampler):
     np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
     np.testing.assert_array_equal(verdict, slow.force_closure)
     np.testing.assert_allclose(fast.quality, slow.quality, rtol=1e-9, atol=1e-12)
-    # every value, where the exact distance's root can settle on a wrong branch next to a degenerate
-    # pole (box facets: about 2 % of grasps), which the kernels must catch and leave to the reference
+    # every value, where the exact distance's multiplier sits at a degenerate pole (box facets: about 8 %
+    # of grasps), where the root search can settle on a wrong branch: the kernels must catch it and
+    # solve it by deflation
     from ellipgrasp.studies.bench_workloads import sample
 
     few = sample(obj, sampler, 4, 400, 1000)  # the bench's grasps (box facets: several such grasps in these)
-    assert_same(evaluate(few, kernel="numba"), evaluate(few, kernel="numpy"))
+    before = dict(COUNTS)
+    full = evaluate(few, kernel="numba")
+    assert reference_share(before) == 0.0  # the multiplier at the pole is settled by deflation too
+    assert_same(full, evaluate(few, kernel="numpy"))
 
 
 def test_confocal_root_at_the_pole_by_deflation():
@@ -228,6 +232,39 @@ def test_a_tangent_line_gives_the_same_d1_on_both_sides_of_rounding():
                        [-0.020479, -0.010946, 0.06], [0.002276, -0.023109, 0.06]])
     g = Grasp(points, np.tile([0.0, 0.0, -1.0], (4, 1)), 0.5, 5.0)
     assert_same(evaluate(g, kernel="numba"), evaluate(g, kernel="numpy"))
+
+
+def test_exact_distance_at_the_pole_by_deflation_and_in_the_reference():
+    """A diagonal S = diag(mu) whose centre has (almost) no component g1 along the smallest axis: the
+    distance's multiplier sits at (or next to) the pole t = -mu1. With g1 = 0 the nearest point has
+    the free component z1^2 = (m - R0) / mu1 (R0 = sum_k>1 mu_k g_k^2 / (mu_k - mu1)^2), distance
+    mu1 sqrt(z1^2 + sum_k>1 (g_k / (mu_k - mu1))^2) in closed form; with a small g1 the root x = t + mu1
+    of the secular equation solved independently (brentq). The kernel's deflation and the numpy
+    reference (whose bracket once missed such roots, leaving its nearest point off the boundary) both
+    give it, and the reference's point lies on the boundary."""
+    from scipy.optimize import brentq
+
+    from ellipgrasp.methods._kernels.pole import near_pole_distance
+    from ellipgrasp.methods._measures import ellipsoid_distance, nearest_point
+
+    mu = np.array([0.08, 1.9, 2.4, 3.9, 4.5, 6.5])
+    level = 4.0
+    for g1 in (0.0, 1e-34, 1e-9, 1e-6, 1e-3):
+        g = np.array([g1, 0.0, 0.2, -1.25, 0.0, 0.0])
+        rest = mu[1:] * g[1:] ** 2 / (mu[1:] - mu[0]) ** 2
+        if g1 <= 1e-30:  # no root on the branch (1e-34: below rounding of |g|)
+            z1 = np.sqrt((level - np.sum(rest)) / mu[0])
+            expected = mu[0] * np.sqrt(z1**2 + np.sum((g[1:] / (mu[1:] - mu[0])) ** 2))
+        else:
+            def secular(x):
+                return mu[0] * g1**2 / x**2 + np.sum(mu[1:] * g[1:] ** 2 / (mu[1:] - mu[0] + x) ** 2) - level
+
+            x = brentq(secular, 1e-150, mu[0], xtol=1e-300, rtol=1e-15)
+            expected = (mu[0] - x) * np.sqrt((g1 / x) ** 2 + np.sum((g[1:] / (mu[1:] - mu[0] + x)) ** 2))
+        assert near_pole_distance(mu.copy(), np.zeros(6), g.copy(), level) == pytest.approx(expected, rel=1e-9)
+        assert float(ellipsoid_distance(1.0 / mu, g, level)) == pytest.approx(expected, rel=1e-9)
+        point = nearest_point(1.0 / mu, g, level)
+        assert np.sum((point - g) ** 2 / mu) == pytest.approx(level, rel=1e-12)
 
 
 def test_first_compilation_says_so_once(capsys):

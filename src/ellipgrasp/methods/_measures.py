@@ -146,11 +146,18 @@ def nearest_point(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
     inside = e < m
     u_lo = np.where(inside, np.sqrt(g2_top * lam_max[..., 0] / m), root_e)
     u_hi = np.where(inside, root_e, 1.0 + (root_e - 1.0) / r_min)
-    # Degenerate inner case: no root when the top component of g vanishes and F(0+) <= m.
+    # Degenerate inner case: no root when the top component of g vanishes and F(0+) <= m; a component
+    # below NO_COMPONENT |g| counts as none (the root is then within about its square of u = 0).
     den0 = 1.0 - r
     with np.errstate(divide="ignore", invalid="ignore"):
         F0 = np.sum(np.where(active & ~top & (g2 > 0.0), lam * g2 / den0**2, 0.0), axis=-1)
-    degenerate = inside & (g2_top == 0.0) & (F0 <= m)
+    degenerate = inside & (g2_top <= NO_COMPONENT**2 * np.sum(g2, axis=-1)) & (F0 <= m)
+    # F's other terms only fall as u grows, so at the root lam_max g_top^2 / u^2 >= m - F0: a tight
+    # upper end u <= sqrt(lam_max g_top^2 / (m - F0)) where the root sits next to u = 0, which
+    # bisection from root_e would not reach within the iteration limit
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u_near = np.where(inside & (F0 < m) & (g2_top > 0.0), np.sqrt(g2_top * lam_max[..., 0] / (m - F0)), np.inf)
+    u_hi = np.where(inside, np.minimum(u_hi, np.maximum(u_near, u_lo)), u_hi)
     width = u_hi - u_lo
     safe_hi = np.where(width > 0.0, u_hi, u_lo + 1.0)
     u = solve_increasing(phi, u_lo, safe_hi)
@@ -170,6 +177,9 @@ def nearest_point(lam: np.ndarray, g: np.ndarray, m: float) -> np.ndarray:
 
 #: A combination whose smallest eigenvalue of A^-1 is below this share of the largest is flat.
 FLAT_TOLERANCE = 1e-10
+#: A centre component along the shortest axis at most this share of |c| counts as none: the
+#: distance's multiplier then sits at the pole (docs/method.md#exact-distance-at-the-pole).
+NO_COMPONENT = 1e-12
 #: A line whose discriminant is within this share of q^2 of zero touches the ellipsoid (docs/method.md#homothetic-measure-d1).
 TANGENT = 1e-6
 

@@ -17,7 +17,7 @@ from ellipgrasp.methods._kernels.linalg import (
     tri_solve,
     tridiagonal,
 )
-from ellipgrasp.methods._kernels.pole import centre_distance, near_pole_d2
+from ellipgrasp.methods._kernels.pole import centre_distance, near_pole_d2, near_pole_distance
 from ellipgrasp.methods._kernels.roots import confocal, distance, line
 
 
@@ -61,6 +61,10 @@ def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
         out[4] = 1.0
         return inside
     dist = distance(ta, tb, ct, D, level, e, hn * hn, f2, ips, lrs, y, z, q)
+    if inside and D == 6 and (dist < 0.0 or not _distance_plausible(dist, d1, d2, level, e, hn, ip0, lr0, D)):
+        # the multiplier at (or next to) the pole, where the root above settles on a wrong branch or not
+        # at all: by deflation
+        dist = near_pole_distance(ta, tb, ct, level)
     if dist < 0.0 or (inside and not _distance_plausible(dist, d1, d2, level, e, hn, ip0, lr0, D)):
         out[4] = 1.0
         return inside
@@ -75,8 +79,8 @@ def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
 def _distance_plausible(dist, d1, d2, level, e, hn, ip, lr, D):
     """Whether an exact distance found inside (origin in the ellipsoid) lies between its lower bound
     ``(sqrt(|h|^2 + T (m - e)) - |h|) / T`` (T = trace(A), from the tridiagonal factor: T = sum_j s_j / p_j,
-    s_0 = 1, s_j = 1 + l_(j-1)^2 s_(j-1)) and the line distances d1, d2 (never shorter). Next to a
-    degenerate pole the root can settle on a wrong branch; such a grasp goes to the reference."""
+    s_0 = 1, s_j = 1 + l_(j-1)^2 s_(j-1)) and the line distances d1, d2 (never shorter), up to rounding
+    (1e-12 of a mean semi-axis). Next to a degenerate pole the root can settle on a wrong branch."""
     s = 1.0
     T = ip[0]
     for j in range(1, D):
@@ -84,7 +88,8 @@ def _distance_plausible(dist, d1, d2, level, e, hn, ip, lr, D):
         T += s * ip[j]
     low = (np.sqrt(hn * hn + T * (level - e)) - hn) / T
     high = min(d1, d2) if np.isfinite(d1) and np.isfinite(d2) else np.inf
-    return dist >= low * (1.0 - 1e-9) and dist <= high * (1.0 + 1e-9)
+    slack = 1e-12 * np.sqrt(level * D / T)  # rounding, where the origin sits on the boundary (all three ~ 0)
+    return dist >= low * (1.0 - 1e-9) - slack and dist <= high * (1.0 + 1e-9) + slack
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -167,3 +167,17 @@ def tri_quad(ip, lr, r, y, D):
         y[i] = r[i] - lr[i - 1] * y[i - 1]
         quad += y[i] * y[i] * ip[i]
     return quad
+
+
+@njit(cache=True, error_model="numpy")
+def below(a, b, D, sigma):
+    """The number of eigenvalues of the tridiagonal (a, b) below sigma (Sturm count of the pivots of
+    T - sigma I)."""
+    count = 0
+    d = a[0] - sigma
+    for i in range(D):
+        if i > 0:
+            d = a[i] - sigma - b[i - 1] * b[i - 1] / (d if d != 0.0 else 1e-300)
+        if d < 0.0:
+            count += 1
+    return count

@@ -17,28 +17,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ellipgrasp.methods._kernels.linalg import tridiagonal
+from ellipgrasp.methods import _measures
+from ellipgrasp.methods._kernels.linalg import below, tridiagonal
 
 D = 6
 #: A component along the shortest axis at most this share of |c| counts as none (the normal is then
-#: the axis itself to that relative precision, and g1^2 / x would underflow).
-NO_COMPONENT = 1e-12
+#: the axis itself to that relative precision, and g1^2 / x would underflow); the reference's too.
+NO_COMPONENT = _measures.NO_COMPONENT
 #: Eigenvalues within this share of the mean diagonal of the smallest count as a double pole (left to
 #: the reference: the limit normal is then a direction in a plane).
 DOUBLE_GAP = 1e-7
-
-
-@njit(cache=True, error_model="numpy")
-def _below(a, b, sigma):
-    """The number of eigenvalues of the tridiagonal (a, b) below sigma (Sturm count of the pivots)."""
-    count = 0
-    d = a[0] - sigma
-    for i in range(D):
-        if i > 0:
-            d = a[i] - sigma - b[i - 1] * b[i - 1] / (d if d != 0.0 else 1e-300)
-        if d < 0.0:
-            count += 1
-    return count
 
 
 @njit(cache=True, error_model="numpy")
@@ -51,7 +39,7 @@ def smallest_eigenvalue(a, b):
         mid = 0.5 * (lo + hi)
         if mid <= lo or mid >= hi:
             break
-        if _below(a, b, mid) >= 1:
+        if below(a, b, D, mid) >= 1:
             hi = mid
         else:
             lo = mid
@@ -103,13 +91,16 @@ def _solve(L, r, x):
 @njit(cache=True, error_model="numpy")
 def _smallest_pair(a, b, B, L, v, y):
     """(l1, ok): T's smallest eigenvalue by Sturm bisection and its unit eigenvector into v (inverse
-    iteration just below it); ok False where it is (nearly) double."""
+    iteration just below it); ok False where it is (nearly) double, or at most FLAT_TOLERANCE x trace
+    (a flat ellipsoid by the reference's test, which then decides)."""
     scale = 0.0
     for i in range(D):
         scale += a[i] / D
     lo = smallest_eigenvalue(a, b)
     hi = lo
-    if _below(a, b, hi + DOUBLE_GAP * scale) >= 2:
+    if lo <= _measures.FLAT_TOLERANCE * scale * D:  # (nearly) flat, as the reference decides: its verdict
+        return lo, False
+    if below(a, b, D, hi + DOUBLE_GAP * scale) >= 2:
         return lo, False
     # inverse iteration a little below l1 (at l1 itself the factorisation can fail by rounding); the
     # other components shrink by (l1 - sigma) / (l2 - sigma) < 1e-4 per step
@@ -225,3 +216,81 @@ def near_pole_d2(a, b, ct, level):
     aa = np.sum(u * p)
     disc = bb * bb + aa * (level - e)
     return (np.sqrt(disc) - bb) / aa if disc >= 0.0 else -np.inf
+
+
+@njit(cache=True, error_model="numpy")
+def _deflated_terms(a, b, l1, x, alpha, v, p, B, L, y, q):
+    """(p^T y, |y|^2, y^T q) with y = P_perp B^-1 p and q = P_perp B^-1 y, B = T - (l1 - x) I + alpha v v^T
+    (on the complement of v, B is T + t I with t = x - l1); p^T y = -inf where the factorisation failed."""
+    _dense(a, b, -(l1 - x), alpha, v, B)
+    if not _cholesky(B, L):
+        return -np.inf, 0.0, 0.0
+    _solve(L, p, y)
+    proj = np.sum(v * y)
+    for i in range(D):
+        y[i] -= proj * v[i]
+    _solve(L, y, q)
+    proj = np.sum(v * q)
+    for i in range(D):
+        q[i] -= proj * v[i]
+    return np.sum(p * y), np.sum(y * y), np.sum(y * q)
+
+
+@njit(cache=True, error_model="numpy")
+def near_pole_distance(a, b, ct, level):
+    """The exact distance from the origin (inside) to the boundary of the ellipsoid with tridiagonal
+    form (a, b) of S = A^-1 and centre ct, where the Lagrange multiplier sits at, or next to, the pole
+    t = -l1 (docs/method.md#exact-distance-at-the-pole); -1.0 where it must go to the reference (a
+    double smallest eigenvalue, or a root that did not settle).
+
+    With c = g1 v + p and t = x - l1, z = (S + t I)^-1 c has z_1 = g1 / x along v and y = (S + t I)^-1 p
+    beside it, and the boundary condition z^T S z = m reads g(x) = l1 g1^2 / x^2 + R(x) = m with
+    R = p^T y - t |y|^2 smooth at the pole: solved in x by Newton on g^-1/2 (nearly linear there). The
+    distance is |t| |z|. With g1 = 0 and R(0) <= m (no root on the branch) the nearest point has the
+    free component z_1^2 = (m - R(0)) / l1 at t = -l1.
+
+    Length: one computation (eigenpair, root, distance) sharing its work arrays.
+    """
+    B, L = np.empty((D, D)), np.empty((D, D))
+    v, y, p, q = np.empty(D), np.empty(D), np.empty(D), np.empty(D)
+    l1, ok = _smallest_pair(a, b, B, L, v, y)
+    if not ok or not l1 > 0.0:
+        return -1.0
+    alpha = 0.0
+    for i in range(D):
+        alpha += a[i] / D
+    g1 = np.sum(v * ct)
+    for i in range(D):
+        p[i] = ct[i] - g1 * v[i]
+    py, yy, _ = _deflated_terms(a, b, l1, 0.0, alpha, v, p, B, L, y, q)
+    if py == -np.inf:
+        return -1.0
+    R0 = py + l1 * yy
+    if abs(g1) <= NO_COMPONENT * np.sqrt(np.sum(ct * ct)) and R0 <= level:
+        return l1 * np.sqrt(yy + (level - R0) / l1)
+    lo, hi = 0.0, l1  # g(0+) = inf > m, g(l1) = e < m (t = 0)
+    x = g1 * np.sqrt(l1 / (level - R0)) if R0 < level else 0.5 * l1
+    x = min(abs(x), 0.5 * l1)
+    target = 1.0 / np.sqrt(level)
+    for _ in range(200):
+        t = x - l1
+        py, yy, yq = _deflated_terms(a, b, l1, x, alpha, v, p, B, L, y, q)
+        if py == -np.inf:
+            return -1.0
+        g = l1 * g1 * g1 / (x * x) + py - t * yy
+        dg = -2.0 * l1 * g1 * g1 / (x * x * x) - 2.0 * yy + 2.0 * t * yq
+        phi = 1.0 / np.sqrt(g) - target  # increasing in x
+        if phi == 0.0:
+            return (l1 - x) * np.sqrt(g1 * g1 / (x * x) + yy)
+        if phi < 0.0:
+            lo = x
+        else:
+            hi = x
+        new = x + 2.0 * phi * g * np.sqrt(g) / dg  # x - phi / phi', phi' = -dg / (2 g^1.5)
+        if not (new > lo and new < hi):
+            new = 0.5 * (lo + hi)
+        if abs(new - x) <= 1e-15 * x:
+            _, yy, _ = _deflated_terms(a, b, l1, new, alpha, v, p, B, L, y, q)
+            return (l1 - new) * np.sqrt(g1 * g1 / (new * new) + yy)
+        x = new
+    return -1.0

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ellipgrasp.methods._kernels.linalg import dot, tri_factor, tri_quad, tri_solve
+from ellipgrasp.methods._kernels.linalg import below, dot, tri_factor, tri_quad, tri_solve
 from ellipgrasp.methods._measures import TANGENT
 
 MAX_ITERATIONS = 100
@@ -15,6 +15,14 @@ MAX_ITERATIONS = 100
 
 #: Confocal roots closer to the pole than this share of the mean eigenvalue go to the reference.
 POLE_GAP = 1e-10
+
+
+@njit(cache=True, error_model="numpy")
+def _on_branch(a, b, D, t, value):
+    """value where the multiplier t is on the valid branch (S + t I positive definite: no eigenvalue of
+    T below -t), else -1.0: with no centre component along the smallest axes (symmetric grasps) F has
+    no pole at -mu_min and its root can lie beyond it, where the nearest point is at the pole."""
+    return value if t >= 0.0 or below(a, b, D, -t) == 0 else -1.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -58,7 +66,7 @@ def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
             # error puts t within about 1e-18 of that of the root, below rounding
             if pole < 1e-6 * (abs(t) + scale):
                 return -1.0
-            return abs(t) * np.sqrt(zz)
+            return _on_branch(a, b, D, t, abs(t) * np.sqrt(zz))
         rF = 1.0 / np.sqrt(F)
         phi = rF - target
         if phi < 0.0:
@@ -66,7 +74,7 @@ def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
         elif phi > 0.0:
             hi = t
         else:
-            return abs(t) * np.sqrt(zz)
+            return _on_branch(a, b, D, t, abs(t) * np.sqrt(zz))
         # model F by one double pole and a constant, alpha / (x0 + t)^2 + gamma, fitted to F, F' and
         # F'' = 6 (z^T q - t |q|^2); its root is third order. Newton on phi where the fit fails.
         new = np.nan
@@ -88,10 +96,11 @@ def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
                 new = lo + 2.0 * (abs(lo) + scale)
         if abs(new - t) <= 4e-16 * (abs(t) + scale):
             # next to a pole, t's rounding would be amplified by scale / x in z: leave such grasps to
-            # the reference
-            if pole < 1e-6 * (abs(t) + scale):
+            # the reference; a bracket that closed on a pole without a root (phi far from 0: no centre
+            # component along the smallest axis) is no answer either
+            if pole < 1e-6 * (abs(t) + scale) or abs(phi) > 1e-8 * target:
                 return -1.0
-            return abs(new) * np.sqrt(zz)
+            return _on_branch(a, b, D, new, abs(new) * np.sqrt(zz))
         t = new
     return -1.0
 
