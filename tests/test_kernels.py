@@ -267,6 +267,28 @@ def test_exact_distance_at_the_pole_by_deflation_and_in_the_reference():
         assert np.sum((point - g) ** 2 / mu) == pytest.approx(level, rel=1e-12)
 
 
+def test_a_few_grasps_alone_equal_the_lanes_and_the_reference():
+    """Fewer than LANES_FROM spatial grasps run one at a time (no lanes): their verdicts and d_min equal
+    those of the same grasps inside a lane batch and the reference's, one grasp and a few."""
+    from ellipgrasp.methods._kernels.driver import LANES_FROM
+
+    g = random_grasps(400, 4, seed=77)
+    batch = evaluate(g, early_rejection=True)
+    verdicts = ellipsoid_force_closure(g)
+    slow = evaluate(g, early_rejection=True, kernel="numpy")
+    np.testing.assert_array_equal(batch.force_closure, slow.force_closure)
+    np.testing.assert_allclose(batch.quality, slow.quality, rtol=1e-9, atol=1e-12)
+    for first in range(0, 40, LANES_FROM - 1):
+        part = slice(first, first + LANES_FROM - 1)
+        few = evaluate(g[part], early_rejection=True)
+        np.testing.assert_array_equal(few.force_closure, batch.force_closure[part])
+        np.testing.assert_allclose(few.quality, batch.quality[part], rtol=1e-12, atol=1e-15)
+        np.testing.assert_array_equal(ellipsoid_force_closure(g[part]), verdicts[part])
+    one = evaluate(g[3], early_rejection=True)
+    assert bool(one.force_closure) == bool(batch.force_closure[3])
+    assert float(one.quality) == pytest.approx(float(batch.quality[3]), rel=1e-12, abs=1e-15)
+
+
 def test_first_compilation_says_so_once(capsys):
     """A compilation of an ellipgrasp function prints one line on stderr, once per process; numba
     raises no such event for loads from its cache (nor for functions of other packages)."""

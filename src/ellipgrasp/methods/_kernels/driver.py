@@ -57,6 +57,18 @@ def _full_spatial_range(start, stop, x, combos, level, floor, mode, res, per):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _summary_spatial_range(start, stop, x, combos, level, floor, mode, res, per):
+    """SUMMARY or VERDICT mode for a few spatial grasps start..stop-1, one at a time (lanes would run
+    mostly empty: their set-up costs more than a few grasps)."""
+    J, m = combos.shape
+    w = new_scratch(J, m, x.k, 6)
+    for b in range(start, stop):
+        spatial_terms(x, b, w, 0, x.k)
+        grasp_summary(w.centers, w.shapes, combos, level, floor, b, res, mode == VERDICT, w, 6)
+    return _flagged(res, start, stop)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _terms_range(start, stop, x, combos, level, floor, mode, res, per):
     """Any mode for grasps start..stop-1 with given per-contact terms (other cone models and wrench
     spaces, D = 3 or 6)."""
@@ -92,9 +104,14 @@ def _flagged(res, start, stop):
     return flagged
 
 
-#: The kernel of each path: spatial FULL, given terms, spatial SUMMARY / VERDICT over lanes. Each
+#: The kernel of each path: spatial FULL, given terms, spatial SUMMARY / VERDICT over lanes (or one
+#: grasp at a time for fewer than LANES_FROM grasps). Each
 #: releases the GIL, so that threads run them on parts of a batch side by side (see :func:`run`).
-PATHS = {"full_spatial": _full_spatial_range, "terms": _terms_range, "lanes": _lane_range}
+PATHS = {"full_spatial": _full_spatial_range, "terms": _terms_range, "lanes": _lane_range,
+         "summary_spatial": _summary_spatial_range}
+
+#: Spatial verdict and verdict + d_min batches below this size run one grasp at a time.
+LANES_FROM = 8
 
 #: Threads for batches (numba's thread count: the cores, or NUMBA_NUM_THREADS).
 THREADS = max(1, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))
@@ -168,6 +185,7 @@ def run(combos, mode, arrays=None, cone=None, centers=None, shapes=None, floor=-
         inputs = Inputs(False, d3, d3, d2, _NO_TRIPLES[0], 0, _NO_TRIPLES, d2, d2, d2, d2, centers.shape[2],
                         _readonly(np.ascontiguousarray(centers)), _readonly(np.ascontiguousarray(shapes)))
     args = (inputs, combos, float(m), float(floor), mode, res, per)
-    kernel = PATHS["terms" if not spatial else "full_spatial" if mode == FULL else "lanes"]
+    kernel = PATHS["terms" if not spatial else "full_spatial" if mode == FULL else
+                   "lanes" if B >= LANES_FROM else "summary_spatial"]
     flagged = _threaded(kernel, B, args) if B >= PARALLEL_FROM and THREADS > 1 else kernel(0, B, *args)
     return res, per, flagged
