@@ -351,10 +351,31 @@ def test_too_many_combinations_is_a_clear_error_not_gigabytes():
 def test_forces_beyond_the_supported_range_are_a_clear_error():
     """max_force above 1e300 or contacts 1e250 apart in force are ValueErrors, not overflows."""
     n = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3)
-    for max_force, words in ((1e305, r"max_force must lie within \[1e-300, 1e\+300\]"),
-                             ([1.0, 1.0, 1.0, 1e-260], r"max_force must lie within a factor 1e\+250")):
-        with pytest.raises(ValueError, match=words):
-            evaluate(Grasp(-0.05 * n, n, 0.5, max_force=max_force), "ellipsoid")
+    for max_force, min_force, words in ((1e305, 0.0, r"max_force must lie within \[1e-300, 1e\+300\]"),
+                                        ([1.0, 1.0, 1.0, 1e-260], 0.0, r"max_force must lie within a factor 1e\+250"),
+                                        (1.0, [0.0, 1e-260, 0.0, 0.0], r"min_force must lie within a factor 1e\+250")):
+        for lead in ((), (1,)):  # one grasp (its own scalar path) and a batch of one
+            grasp = Grasp(np.broadcast_to(-0.05 * n, lead + (4, 3)), n, 0.5, max_force, min_force)
+            with pytest.raises(ValueError, match=words):
+                evaluate(grasp, "ellipsoid")
+
+
+def test_one_grasp_gets_the_unit_scales_of_its_batch():
+    """The one-grasp path of the unit normalisation (Python floats) gives the batch path's force and
+    length scales and the same normalised grasp."""
+    from ellipgrasp.testing import random_grasps
+    from ellipgrasp.units import to_unit_free
+
+    rng = np.random.default_rng(2)
+    g = random_grasps(30, 4, seed=3)
+    g = Grasp(g.points * 10.0 ** rng.uniform(-3, 3, (30, 1, 1)), g.normals, 0.5, 10.0 ** rng.uniform(-5, 5, (30, 4)),
+              center=rng.normal(size=(30, 3)))
+    batch, F = to_unit_free(g)
+    for i in range(30):
+        one, f = to_unit_free(g[i])
+        assert float(f) == float(F[i])
+        for name in ("points", "max_force", "torque_scale"):
+            np.testing.assert_array_equal(getattr(one, name), getattr(batch, name)[i])
 
 
 #: Values each option is drawn from, valid and invalid mixed (None: leave the option out).

@@ -84,8 +84,25 @@ def unit_scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.
     return _scales(grasp, batch_wide)[:2]
 
 
+def _one_scale(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_scales` of one grasp (batch shape ()), on Python floats: a few microseconds instead of
+    the batch path's numpy reductions (the one-grasp call's largest cost after the kernel)."""
+    forces = grasp.max_force.tolist()
+    largest = max(forces)
+    if not FORCE_RANGE[0] <= largest <= FORCE_RANGE[1]:
+        _check_force_range(grasp, np.asarray(largest))  # raises the batch path's message
+    floor = largest / FORCE_SPREAD
+    if min(forces) < floor or any(0.0 < f < floor for f in grasp.min_force.tolist()):
+        _check_force_range(grasp, np.asarray(largest))
+    relative = grasp.points - grasp.center[None, :]
+    arm = max(float(relative.max()), -float(relative.min()))
+    return power_of_two(np.asarray(largest)), power_of_two(np.asarray(arm)), relative
+
+
 def _scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`unit_scales` and the (..., m, d) contact positions relative to ``center`` it measured."""
+    if grasp.points.ndim == 2:
+        return _one_scale(grasp)
     largest = _row_max(grasp.max_force, 1)
     _check_force_range(grasp, largest)
     if batch_wide:
