@@ -10,8 +10,11 @@
   where a shifted factorisation costs O(D): d2's confocal root of ``c^T (S - s I)^-1 c = m`` (Eq. 30)
   by a one-pole model (``roots.confocal``), the exact distance by a double-pole model of
   ``F(t) = z^T S z``, ``z = (S + t I)^-1 c`` (``roots.distance``), checked against its bounds.
-- A confocal root at the pole is solved by deflation, and a combination centred on the origin takes
-  its shortest-axis distance (``pole``).
+- A confocal root or an exact-distance multiplier at the pole is solved by deflation, and a
+  combination centred on the origin takes its shortest-axis distance (``pole``).
+- Fewer than ``LANES_FROM`` spatial grasps with early rejection run one at a time (``grasp_summary``).
+- Beside the ellipsoid method: the exact method's direction search (``support``) and the sound
+  method's scaling searches and optimal weights (``scalings``), one grasp per thread.
 
 A grasp whose matrices are (nearly) singular, or whose remaining roots do not settle, gets status 1
 and is recomputed by the reference implementation (numpy, eigen-decomposition); ``compiled.COUNTS``
