@@ -36,6 +36,9 @@ def test_bench_quick_json_has_every_figure(capsys):
     antipodal = [r["force_closure_share"] for r in rows if r["sampler"] == "antipodal" and r["contacts"] == 4]
     assert min(antipodal) > 0.5  # the planner workloads are mostly force closure
     assert set(data["workload_spread"]["grasps_per_second"]) == {"3", "4", "5"}
+    methods = data["methods"]["rows"]  # the slower methods, one grasp and a batch
+    assert set(methods) == {"sound", "exact", "polyhedral, hull", "polyhedral, LP (no hull)"}
+    assert all(r["single_s"] > 0 and r["batch_s_per_grasp"] > 0 for r in methods.values())
 
 
 def test_warmup_compiles_or_loads_every_path(capsys):

@@ -13,6 +13,7 @@ from typing import Any
 from ellipgrasp.evaluation import evaluate
 from ellipgrasp.mesh import SHAPES, MeshObject, facet_grasps, mesh_object
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
+from ellipgrasp.studies.bench_methods import format_methods, measure_methods
 from ellipgrasp.studies.bench_workloads import (
     SOFT_TORSION,
     cold_start,
@@ -98,6 +99,10 @@ print(count, closed, seconds, peak)
 """
 
 
+#: Grasps of the slower methods' rows (full run, --quick).
+METHOD_GRASPS = {False: 8, True: 2}
+
+
 def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
     """Measure everything ``ellipgrasp bench`` reports; returns the figures as a dict."""
     sizes = QUICK if quick else FULL
@@ -133,6 +138,8 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
     results["workloads"] = run_workloads(obj, quick, seed, show)
     results["workload_spread"] = {"grasps_per_second": spread(results["workloads"]),
                                   "fc_only_grasps_per_second": spread(results["workloads"], "fc_only_grasps_per_second")}
+    few = _grasps(obj, 4, METHOD_GRASPS[quick], seed + 98)
+    results["methods"] = {"grasps": few.size, "contacts": 4, "rows": measure_methods(few, show)}
     one = _grasps(obj, 4, 1, seed + 99)[0]
     evaluate(one)
     results["single_grasp_us"] = median_seconds(lambda: evaluate(one), repeats=2001, warmup=50) * 1e6
@@ -199,6 +206,9 @@ def format_bench(results: dict) -> str:
         f"single 4-contact grasp: evaluate() {results['single_grasp_us']:.1f} us median (every value of all 16 "
         f"combinations), early_rejection=True {results['single_grasp_fast_us']:.1f} us, verdict only "
         f"{results['single_grasp_verdict_us']:.1f} us",
+        f"slower methods, {results['methods']['contacts']}-contact grasps of the same workload:",
+        format_methods(results["methods"]["rows"], results["methods"]["grasps"]),
+        "",
         f"start-up: import ellipgrasp {results['import_s']:.2f} s (python alone {results['python_start_s']:.2f} s), "
         f"second CLI run {results['cli_second_run_s']:.2f} s",
         _cold_line(results.get("cold_start")),
