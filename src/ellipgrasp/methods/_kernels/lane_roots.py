@@ -259,7 +259,7 @@ def _propose(R, level):
         new = new if model else other
         active = R[DONE, v] == 0.0
         stop = active and (converged or abs(new - x) <= 1e-15 * (abs(x) + scale))
-        R[SET, v] = (1.0 if f / f1 >= POLE_GAP * (abs(x) + scale) else 0.0) if stop else R[SET, v]
+        R[SET, v] = (1.0 if min(f / f1, delta) >= POLE_GAP * (abs(x) + scale) else 0.0) if stop else R[SET, v]
         R[DONE, v] = 1.0 if stop or not active else 0.0
         R[NEW, v] = new if R[DONE, v] == 0.0 else x  # a finished lane is factored at its own point
         R[MODEL, v] = 1.0 if model else 0.0
@@ -292,7 +292,7 @@ def _accept(R, level):
         for i in range(6):
             R[U + i, v] = R[UN + i, v] if take else R[U + i, v]
         settle = take and (step <= 1e-6 * (f1 / f2) or f == level)
-        R[SET, v] = (1.0 if f / f1 >= POLE_GAP * (abs(x) + R[SCALE, v]) else 0.0) if settle else R[SET, v]
+        R[SET, v] = (1.0 if min(f / f1, f1 / f2) >= POLE_GAP * (abs(x) + R[SCALE, v]) else 0.0) if settle else R[SET, v]
         R[LO, v] = x if take and not settle and f < level else R[LO, v]
         R[HI, v] = x if take and not settle and f > level else R[HI, v]
         R[ITER, v] += 1.0

@@ -105,6 +105,15 @@ def distance(a, b, c, D, level, e, hh, f2, ip, lr, y, z, q):
     return -1.0
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _off_pole(f, f1, f2, x, scale):
+    """Whether the confocal root x is at least POLE_GAP x (|x| + scale) from the pole, estimated by the
+    smaller of f / f' and f' / (f''/2): the first alone overestimates the distance where the pole's
+    share of f is small (a centre component of 1e-7 along the shortest axis: f' / (f''/2) is then the
+    gap, f / f' hundreds of times more)."""
+    return min(f / f1, f1 / f2) >= POLE_GAP * (abs(x) + scale)
+
+
 @njit(cache=True, error_model="numpy")
 def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
     """Confocal root of Eq. 30 on the tridiagonal form; leaves u = (S - sI)^-1 c (the normal A2 c,
@@ -140,7 +149,7 @@ def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
         if abs(new - x) <= 1e-15 * (abs(x) + scale):
             # the model's root is x to rounding (it may fall just outside the bracket, which would
             # otherwise start a run of bisections towards x): settled
-            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
+            settled = _off_pole(f, f1, f2, x, scale)
             break
         model = new > lo and new < hi
         if not model:
@@ -155,7 +164,7 @@ def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
             # (measured: 6e-8 relative in d2 at a gap of 1e-13 x scale; at gaps above POLE_GAP x scale
             # the worst of 8,192 near-symmetric planner grasps was 3e-12): below it leave such grasps
             # to the reference
-            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
+            settled = _off_pole(f, f1, f2, x, scale)
             break
         if not tri_factor(a, b, D, -new, 0.0, ip, lr):
             hi = new
@@ -168,14 +177,14 @@ def confocal(a, b, c, D, level, e, inside, h, f2, ip, lr, y, u):
         if step <= 1e-6 * (f1 / f2):
             # a model step of at most 1e-6 of the model's pole distance (f' / (f''/2)): x is within
             # about 1e-18 of that of the root (third order), below rounding
-            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
+            settled = _off_pole(f, f1, f2, x, scale)
             break
         if f < level:
             lo = x
         elif f > level:
             hi = x
         else:
-            settled = f / f1 >= POLE_GAP * (abs(x) + scale)
+            settled = _off_pole(f, f1, f2, x, scale)
             break
     # An iteration that ends away from f = level found no root on the branch (c has no component
     # along the shortest axis): the reference takes that axis as the direction; leave it to it.
