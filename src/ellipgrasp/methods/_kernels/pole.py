@@ -130,27 +130,32 @@ def _dense(a, b, shift, alpha, v, B):
 
 
 @njit(cache=True, error_model="numpy")
-def _deflated(a, b, l1, x, alpha, v, p, B, L, y):
-    """(r(x), |y|^2) with y = P_perp (T - (l1 - x) I + alpha v v^T)^-1 p (into y); r = -inf where the
-    factorisation failed. -|y|^2 is r's derivative in x."""
+def _deflated_terms(a, b, l1, x, alpha, v, p, B, L, y, q):
+    """(p^T y, |y|^2, y^T q) with y = P_perp B^-1 p and q = P_perp B^-1 y, B = T - (l1 - x) I + alpha v v^T
+    (on the complement of v, B is T + t I with t = x - l1); p^T y = -inf where the factorisation failed.
+    For d2, p^T y is r(x) and -|y|^2 its derivative in x."""
     _dense(a, b, -(l1 - x), alpha, v, B)
     if not _cholesky(B, L):
-        return -np.inf, 0.0
+        return -np.inf, 0.0, 0.0
     _solve(L, p, y)
     proj = np.sum(v * y)
     for i in range(D):
         y[i] -= proj * v[i]
-    return np.sum(p * y), np.sum(y * y)
+    _solve(L, y, q)
+    proj = np.sum(v * q)
+    for i in range(D):
+        q[i] -= proj * v[i]
+    return np.sum(p * y), np.sum(y * y), np.sum(y * q)
 
 
 @njit(cache=True, error_model="numpy")
-def _deflated_root(a, b, l1, g1, alpha, v, p, B, L, y, level, x):
+def _deflated_root(a, b, l1, g1, alpha, v, p, B, L, y, q, level, x):
     """The root x > 0 of g(x) = g1^2 / x + r(x) = m (g decreasing), from x: Newton steps on 1 / g, which
     is nearly linear next to the pole, kept inside the bracket (else bisection or doubling); -1.0 where
     it did not settle."""
     lo, hi = 0.0, np.inf
     for _ in range(200):
-        r, yy = _deflated(a, b, l1, x, alpha, v, p, B, L, y)
+        r, yy, _ = _deflated_terms(a, b, l1, x, alpha, v, p, B, L, y, q)
         if r == -np.inf:
             return -1.0
         g = g1 * g1 / x + r
@@ -186,7 +191,7 @@ def near_pole_d2(a, b, ct, level):
     g1 = np.sum(v * ct)
     for i in range(D):
         p[i] = ct[i] - g1 * v[i]  # c_perp
-    r0, _ = _deflated(a, b, l1, 0.0, alpha, v, p, B, L, y)
+    r0, _, _ = _deflated_terms(a, b, l1, 0.0, alpha, v, p, B, L, y, u)
     if r0 == -np.inf:
         return -np.inf
     if abs(g1) <= NO_COMPONENT * np.sqrt(np.sum(ct * ct)) and r0 <= level:
@@ -196,10 +201,10 @@ def near_pole_d2(a, b, ct, level):
         x = 0.0
     else:
         x = g1 * g1 / (level - r0) if r0 < level else alpha
-        x = _deflated_root(a, b, l1, g1, alpha, v, p, B, L, y, level, x)
+        x = _deflated_root(a, b, l1, g1, alpha, v, p, B, L, y, u, level, x)
         if not x > 0.0:
             return -np.inf
-        _deflated(a, b, l1, x, alpha, v, p, B, L, y)
+        _deflated_terms(a, b, l1, x, alpha, v, p, B, L, y, u)
     # the normal, then the distance along it (Eq. 27 with T's unshifted inverse)
     for i in range(D):
         u[i] = v[i] if g1 == 0.0 else g1 / x * v[i] + y[i]
@@ -216,24 +221,6 @@ def near_pole_d2(a, b, ct, level):
     aa = np.sum(u * p)
     disc = bb * bb + aa * (level - e)
     return (np.sqrt(disc) - bb) / aa if disc >= 0.0 else -np.inf
-
-
-@njit(cache=True, error_model="numpy")
-def _deflated_terms(a, b, l1, x, alpha, v, p, B, L, y, q):
-    """(p^T y, |y|^2, y^T q) with y = P_perp B^-1 p and q = P_perp B^-1 y, B = T - (l1 - x) I + alpha v v^T
-    (on the complement of v, B is T + t I with t = x - l1); p^T y = -inf where the factorisation failed."""
-    _dense(a, b, -(l1 - x), alpha, v, B)
-    if not _cholesky(B, L):
-        return -np.inf, 0.0, 0.0
-    _solve(L, p, y)
-    proj = np.sum(v * y)
-    for i in range(D):
-        y[i] -= proj * v[i]
-    _solve(L, y, q)
-    proj = np.sum(v * q)
-    for i in range(D):
-        q[i] -= proj * v[i]
-    return np.sum(p * y), np.sum(y * y), np.sum(y * q)
 
 
 @njit(cache=True, error_model="numpy")
