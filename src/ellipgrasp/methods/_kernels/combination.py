@@ -61,11 +61,13 @@ def combination(S, c, D, level, W, ta, tb, ct, ip, lr, y, h, z, q, u, out):
         out[4] = 1.0
         return inside
     dist = distance(ta, tb, ct, D, level, e, hn * hn, f2, ips, lrs, y, z, q)
-    if inside and D == 6 and (dist < 0.0 or not _distance_plausible(dist, d1, d2, level, e, hn, ip0, lr0, D)):
+    ok = dist >= 0.0 and (not inside or _distance_plausible(dist, d1, d2, level, e, hn, ip0, lr0, D))
+    if not ok and inside and D == 6:
         # the multiplier at (or next to) the pole, where the root above settles on a wrong branch or not
         # at all: by deflation
         dist = near_pole_distance(ta, tb, ct, level)
-    if dist < 0.0 or (inside and not _distance_plausible(dist, d1, d2, level, e, hn, ip0, lr0, D)):
+        ok = dist >= 0.0 and _distance_plausible(dist, d1, d2, level, e, hn, ip0, lr0, D)
+    if not ok:
         out[4] = 1.0
         return inside
     # a line that misses the ellipsoid takes minus the exact distance (docs/method.md#homothetic-measure-d1)
