@@ -14,6 +14,9 @@ from ellipgrasp.choices import NORMS, Norm, Space
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.wrench import circular_frames, circular_maps
 
+#: Proposals per round and first step (rad) of the exact method's local search.
+PROPOSALS = 24
+FIRST_STEP = 0.2
 #: The SOCP's r (force units, relative to the largest max_force) above which a grasp is force closure.
 FC_TOLERANCE = 1e-6
 
@@ -124,7 +127,8 @@ def search(data, norm, samples, starts, rounds, seed):
         h0 = support(*args, U, norm)  # (b, N)
         pick = np.argsort(h0, axis=1, kind="stable")[:, :K]  # the K lowest, in an order the kernels share
         all_h[part], all_u[part] = local_search(args, np.take_along_axis(U, pick[..., None], axis=1),
-                                                np.take_along_axis(h0, pick, axis=1), norm, rounds, 0.2, 24, seed)
+                                                np.take_along_axis(h0, pick, axis=1), norm, rounds, FIRST_STEP, PROPOSALS,
+                                                seed)
     return all_h, all_u
 
 

@@ -131,6 +131,14 @@ def _threaded(kernel, B: int, args: tuple, grain: int = 256) -> int:
     return sum(int(f.result()) for f in futures)
 
 
+def over_grasps(kernel, B: int, args: tuple, grain: int = 1) -> int:
+    """kernel(0, B, *args), its items over the threads (parts of at least ``grain``) when there are
+    several and several threads: for kernels whose items each take microseconds or more."""
+    if B > 1 and THREADS > 1:
+        return _threaded(kernel, B, args, grain=grain)
+    return int(kernel(0, B, *args))
+
+
 #: Below this many grasps the serial kernel runs (no thread start-up).
 PARALLEL_FROM = 512
 

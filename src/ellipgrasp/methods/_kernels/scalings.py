@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ellipgrasp.methods._kernels.driver import THREADS, _threaded
+from ellipgrasp.methods._kernels.driver import over_grasps
 from ellipgrasp.methods._kernels.linalg import back, cholesky, dot, forward
 
 #: Objective kinds.
@@ -129,10 +129,7 @@ def compiled_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = 100):
     beta, phi, S = np.empty((B, m)), np.empty(B), np.empty((B, D, D))
     args = (np.ascontiguousarray(shapes, dtype=np.float64), np.ascontiguousarray(c, dtype=np.float64),
             int(iterations), beta, phi, S)
-    if B > 1 and THREADS > 1:
-        _threaded(_weights_range, B, args, grain=64)
-    else:
-        _weights_range(0, B, *args)
+    over_grasps(_weights_range, B, args, grain=64)
     return beta, phi, S
 
 
@@ -205,8 +202,5 @@ def compiled_scalings(kind: int, ci, Mi, Ri, lowest, skip, rounds: int) -> np.nd
     out = np.empty((B, m))
     args = (kind, *(np.ascontiguousarray(a, dtype=np.float64) for a in (ci, Mi, Ri, lowest)),
             np.ascontiguousarray(skip, dtype=np.bool_), int(rounds), out)
-    if B > 1 and THREADS > 1:
-        _threaded(_search_range, B, args, grain=8)
-    else:
-        _search_range(0, B, *args)
+    over_grasps(_search_range, B, args, grain=8)
     return out

@@ -10,12 +10,9 @@ import functools
 import numpy as np
 from numba import njit
 
-from ellipgrasp.methods._kernels.driver import THREADS, _threaded
-from ellipgrasp.methods._support import sample_directions
+from ellipgrasp.methods._kernels.driver import _readonly, over_grasps
+from ellipgrasp.methods._support import FIRST_STEP, PROPOSALS, sample_directions
 
-#: Proposals per round and the first step (rad) of the local search, as in the reference.
-PROPOSALS = 24
-FIRST_STEP = 0.2
 #: Noise drawn per block of rounds (doubles): memory stays bounded for any rounds and starts.
 NOISE_BLOCK = 2_000_000
 
@@ -110,15 +107,6 @@ def _rounds_range(b0, b1, Gt, gn, mu, fmax, fmin, noise, l1, u, hu, step):
     return 0
 
 
-def _over_grasps(kernel, B: int, args: tuple) -> None:
-    """kernel(0, B, *args), its grasps over the threads when there are several (each takes about a
-    millisecond, so one grasp a part is worth a thread)."""
-    if B > 1 and THREADS > 1:
-        _threaded(kernel, B, args, grain=1)
-    else:
-        kernel(0, B, *args)
-
-
 @functools.lru_cache(maxsize=8)
 def _noise(seed: int, rounds: int, K: int, D: int) -> tuple[np.ndarray, ...]:
     """The local search's proposals, (R, K, D, P) blocks of rounds, drawn from the seeded stream in
@@ -139,11 +127,6 @@ def _sampled(samples: int, D: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return U0, _readonly(np.ascontiguousarray(U0.T))
 
 
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array.setflags(write=False)
-    return array
-
-
 def compiled_search(G, n, mu, fmax, fmin, samples: int, starts: int, rounds: int, seed: int, norm: str):
     """The reference's search (``methods._support.search``) compiled: G (B, m, D, d), n (B, m, d),
     mu/fmax/fmin (B, m); returns (B, K) values and (B, K, D) directions. The sampled directions and
@@ -156,10 +139,10 @@ def compiled_search(G, n, mu, fmax, fmin, samples: int, starts: int, rounds: int
     K = min(starts, len(U0))
     l1 = norm == "l1"
     u, hu = np.empty((B, K, D)), np.empty((B, K))
-    _over_grasps(_starts_range, B, (Gt, gn, mu, fmax, fmin, columns, l1, u, hu))
+    over_grasps(_starts_range, B, (Gt, gn, mu, fmax, fmin, columns, l1, u, hu))
     step = np.full((B, K), FIRST_STEP)
     for noise in _noise(seed, rounds, K, D):
         if np.all(step < 1e-9):
             break
-        _over_grasps(_rounds_range, B, (Gt, gn, mu, fmax, fmin, noise, l1, u, hu, step))
+        over_grasps(_rounds_range, B, (Gt, gn, mu, fmax, fmin, noise, l1, u, hu, step))
     return hu, u
