@@ -97,9 +97,11 @@ def test_d1_d2_distance_match_brute_force(contacts):
             A = np.linalg.inv(A_inv)
             u1 = A @ c / np.linalg.norm(A @ c)
             d1 = _line_root(A, c, u1, m)
-            # confocal: (A^-1 - s I)^-1 is A2; s from the scalar equation by bracketing
-            mu0 = np.linalg.eigvalsh(A_inv)[0]
-            s = brentq(lambda s: c @ np.linalg.solve(A_inv - s * np.eye(len(c)), c) - m, -1e6, mu0 * (1 - 1e-13), xtol=1e-14)
+            # confocal: (A^-1 - s I)^-1 is A2; s from the scalar equation by bracketing, written in
+            # A^-1's eigenbasis (a dense solve next to the pole loses the sign on some LAPACK builds)
+            mu, V = np.linalg.eigh(A_inv)
+            g = V.T @ c
+            s = brentq(lambda s: np.sum(g * g / (mu - s)) - m, -1e6, mu[0] * (1 - 1e-13), xtol=1e-14)
             u2 = np.linalg.solve(A_inv - s * np.eye(len(c)), c)
             d2 = _line_root(A, c, u2 / np.linalg.norm(u2), m)
             dist = _brute_distance(A_inv, c, m, rng)

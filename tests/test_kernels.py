@@ -205,6 +205,19 @@ def test_confocal_root_at_the_pole_by_deflation():
     assert centre_distance(S, level) == pytest.approx(np.sqrt(level * lam[0]), rel=1e-12)
 
 
+def test_the_smallest_eigenpair_does_not_read_its_work_arrays():
+    """The deflation's eigenpair gets work arrays from np.empty; whatever they hold (here NaN, which
+    CI's fresh process once had, turning the pole test's d2 into -inf) the pair is that of
+    diag(l): l1 and the first axis."""
+    from ellipgrasp.methods._kernels.pole import _smallest_pair
+
+    lam = np.array([0.05, 0.3, 0.7, 1.1, 1.6, 2.4])
+    B, L, v, y = np.full((6, 6), np.nan), np.full((6, 6), np.nan), np.full(6, np.nan), np.full(6, np.nan)
+    l1, ok = _smallest_pair(lam.copy(), np.zeros(5), B, L, v, y)
+    assert ok and l1 == pytest.approx(lam[0], rel=1e-14)
+    np.testing.assert_allclose(np.abs(v), np.eye(6)[0], atol=1e-12)
+
+
 def test_a_tangent_line_gives_the_same_d1_on_both_sides_of_rounding():
     """A d1 line exactly tangent to the ellipsoid (diagonal S = diag(mu), level m = e - q^2 / p with
     q = c^T A u, p = u^T A u): one ulp more or less of m changes whether the line meets the ellipsoid

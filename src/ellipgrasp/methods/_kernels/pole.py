@@ -102,13 +102,14 @@ def _smallest_pair(a, b, B, L, v, y):
         return lo, False
     if below(a, b, D, hi + DOUBLE_GAP * scale) >= 2:
         return lo, False
+    for i in range(D):  # a start with no special direction: symmetric objects make sparse eigenvectors
+        v[i] = np.sqrt(i + 2.0) - np.floor(np.sqrt(i + 2.0)) + 0.1
     # inverse iteration a little below l1 (at l1 itself the factorisation can fail by rounding); the
-    # other components shrink by (l1 - sigma) / (l2 - sigma) < 1e-4 per step
+    # other components shrink by (l1 - sigma) / (l2 - sigma) < 1e-4 per step. v is set before _dense
+    # reads it (with alpha = 0 a NaN left in the caller's work array would still poison B)
     _dense(a, b, -(lo - 1e-10 * scale), 0.0, v, B)
     if not _cholesky(B, L):
         return lo, False
-    for i in range(D):  # a start with no special direction: symmetric objects make sparse eigenvectors
-        v[i] = np.sqrt(i + 2.0) - np.floor(np.sqrt(i + 2.0)) + 0.1
     for _ in range(5):
         _solve(L, v, y)
         n = np.sqrt(np.sum(y * y))
@@ -119,10 +120,10 @@ def _smallest_pair(a, b, B, L, v, y):
 
 @njit(cache=True, error_model="numpy")
 def _dense(a, b, shift, alpha, v, B):
-    """B = T + shift I + alpha v v^T (dense)."""
+    """B = T + shift I + alpha v v^T (dense); v is not read where alpha is 0."""
     for i in range(D):
         for j in range(D):
-            B[i, j] = alpha * v[i] * v[j]
+            B[i, j] = alpha * v[i] * v[j] if alpha != 0.0 else 0.0
         B[i, i] += a[i] + shift
     for i in range(D - 1):
         B[i + 1, i] += b[i]
