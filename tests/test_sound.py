@@ -59,8 +59,8 @@ def test_certified_ball_lies_inside_the_exact_gws():
 def test_compiled_scalings_equal_the_numpy_reference(case):
     """The compiled scaling searches (default kernel) find the reference's scalings, so the inner
     ellipsoids' distances agree to rounding and the verdicts are equal; the certificate's final
-    weights stop on a 1e-10 change of phi, where LAPACK's and the kernel's solves may take one
-    iteration more or less, so its radius agrees to 1e-5 (either is certified)."""
+    weights are defined only to about 1e-8 where phi is flat in them (docs/method.md#optimal-weights),
+    so its radius agrees to 1e-5 (either is certified)."""
     g = random_grasps(60, 4, seed=44)
     if case == "soft":
         g = Grasp(g.points, g.normals, 0.5, 5.0, contact="soft", torsion=0.05)

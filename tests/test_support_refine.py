@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ellipgrasp import evaluate
+from ellipgrasp import Grasp, evaluate
 from ellipgrasp.methods.exact import support_function
 from ellipgrasp.methods.support_refine import weakest_directions
 from ellipgrasp.testing import random_grasps
@@ -68,3 +68,19 @@ def test_refined_grasp_alone_equals_its_batch_value():
         one = evaluate(g[i], "ellipsoid", refine=True)
         assert float(one.quality) == pytest.approx(float(batch.quality[i]), rel=1e-12)  # same search, BLAS rounding
         assert bool(one.force_closure) == bool(batch.force_closure[i])
+
+
+@pytest.mark.parametrize("case", ["hard", "soft", "min_force"])
+def test_compiled_refinement_equals_the_reference(case):
+    """The compiled search (default kernel) takes the reference's candidates, proposals and decisions:
+    the same refined quality to rounding, the same verdicts and directions."""
+    g = random_grasps(40, 4, seed=81)
+    if case == "soft":
+        g = Grasp(g.points, g.normals, 0.5, 5.0, contact="soft", torsion=0.05)
+    elif case == "min_force":
+        g = Grasp(g.points, g.normals, 0.5, 5.0, np.tile([0.0, 1.0, 0.5, 0.0], (40, 1)))
+    fast, slow = evaluate(g, refine=True), evaluate(g, refine=True, kernel="numpy")
+    np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
+    assert np.isfinite(slow.refined_quality).sum() > 5
+    np.testing.assert_allclose(fast.refined_quality, slow.refined_quality, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fast.refined_direction, slow.refined_direction, rtol=1e-7, atol=1e-9)

@@ -8,6 +8,18 @@ from collections.abc import Callable
 
 import numpy as np
 
+#: A move must lower the objective by this share to count: the objectives are computed to about
+#: 1e-11 (compiled and numpy differ there), and a contact whose scaling leaves the objective flat
+#: (its weight at the floor) would otherwise be moved by rounding, differently in each.
+IMPROVE = 1e-9
+
+
+def lower(a, b):
+    """a < b by more than :data:`IMPROVE` of |b| (elementwise; any finite a is lower than b = inf)."""
+    a, b = np.asarray(a), np.asarray(b)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(b), a < b - IMPROVE * np.abs(b), a < b)
+
 
 def search_scalings(objective: Callable[[np.ndarray], np.ndarray], batch: int, contacts: int, rounds: int = 8,
                     lowest: np.ndarray | None = None) -> np.ndarray:
@@ -17,8 +29,9 @@ def search_scalings(objective: Callable[[np.ndarray], np.ndarray], batch: int, c
     point, renormalised to max 1 and floored at ``lowest`` (batch, contacts; e.g. min_force /
     max_force), then also the point that takes every contact's improving move at once; the best of
     these replaces t where it lowers the objective, and f goes to sqrt(f) where nothing helped.
-    All trials of a round start from the same t, so the result does not depend on the order of
-    the contacts (2 m + 1 objective calls a round).
+    Every comparison asks for a gain of :data:`IMPROVE` (ties go to the first trial). All trials of
+    a round start from the same t, so the result does not depend on the order of the contacts
+    (2 m + 1 objective calls a round).
     """
     t = np.ones((batch, contacts))
     if lowest is not None:
@@ -33,21 +46,21 @@ def search_scalings(objective: Callable[[np.ndarray], np.ndarray], batch: int, c
             for k, f in enumerate((factor, 1.0 / factor)):
                 trials[2 * i + k] = _moved(t, i, f, lowest)
                 values[2 * i + k] = objective(trials[2 * i + k])
-        pair = values.reshape(contacts, 2, batch)
-        side = np.argmin(pair, axis=1)  # (contacts, batch): the better move of each contact
-        gain = np.take_along_axis(pair, side[:, None, :], axis=1)[:, 0] < value  # (contacts, batch)
         combined = t.copy()
         for i in range(contacts):
-            move = np.where(side[i] == 0, factor, 1.0 / factor)
-            combined[:, i] *= np.where(gain[i], move, 1.0)
+            side = lower(values[2 * i + 1], values[2 * i])  # the better move of contact i: 1 = divide
+            move_value = np.where(side, values[2 * i + 1], values[2 * i])
+            combined[:, i] *= np.where(lower(move_value, value), np.where(side, 1.0 / factor, factor), 1.0)
         combined = _normalised(combined, lowest)
-        best = np.argmin(values, axis=0)
+        best = np.zeros(batch, dtype=np.intp)
+        for j in range(1, 2 * contacts):
+            best = np.where(lower(values[j], values[best, rows]), j, best)
         best_value = values[best, rows]
         combined_value = objective(combined)
-        use_combined = combined_value < best_value
+        use_combined = lower(combined_value, best_value)
         candidate = np.where(use_combined[:, None], combined, trials[best, rows])
         candidate_value = np.where(use_combined, combined_value, best_value)
-        better = candidate_value < value
+        better = lower(candidate_value, value)
         t = np.where(better[:, None], candidate, t)
         value = np.where(better, candidate_value, value)
         factor = np.where(better, factor, np.sqrt(factor))

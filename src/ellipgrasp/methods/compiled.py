@@ -9,7 +9,7 @@ from ellipgrasp.choices import Space
 from ellipgrasp.cones import EllipsoidCone, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods import _kernels
-from ellipgrasp.methods.gws import combinations, contact_terms
+from ellipgrasp.methods.gws import CHUNK_ENTRIES, combinations, contact_terms
 from ellipgrasp.methods.reference import reference_arrays, summarise
 
 #: Cone models the spatial kernel builds itself (others pass their terms in).
@@ -80,15 +80,68 @@ def compiled_arrays(grasp: Grasp, cone: EllipsoidCone, space: Space, combos: np.
                                      **kernel_inputs(grasp, cone, space))
     count_deferred(res.shape[1], flagged)
     if flagged:  # (nearly) singular matrices or unsettled roots: the reference decides
-        redo = np.flatnonzero(res[-1] == 1.0)
-        ref_per = reference_arrays(grasp.reshape(-1)[redo], cone, space, "exact", combos)
-        ref = summarise(ref_per, grasp.contact_count, early)
-        for row, key in enumerate(FULL_ROWS[:2] if early else FULL_ROWS):
-            res[row, redo] = ref[key]
-        if not early:
-            for row, key in enumerate(PER_ROWS):
-                per[row, redo] = ref_per[key]
+        _redo(res, per, grasp.reshape(-1), cone, space, combos, early, "uniform")
     return res, per
+
+
+def _redo(res: np.ndarray, per: np.ndarray, flat: Grasp, cone: EllipsoidCone, space: Space, combos: np.ndarray,
+          early: bool, weights: str) -> None:
+    """The grasps with status 1 (the last row of res) recomputed by the numpy reference, in place."""
+    redo = np.flatnonzero(res[-1] == 1.0)
+    ref_per = reference_arrays(flat[redo], cone, space, "exact", combos, weights)  # type: ignore[arg-type]
+    ref = summarise(ref_per, flat.contact_count, early)
+    for row, key in enumerate(FULL_ROWS[:2] if early else FULL_ROWS):
+        res[row, redo] = ref[key]
+    if not early:
+        for row, key in enumerate(PER_ROWS):
+            per[row, redo] = ref_per[key]
+
+
+def weighted_arrays(grasp: Grasp, cone: EllipsoidCone, space: Space, combos: np.ndarray, early: bool):
+    """:func:`compiled_arrays` for ``weights="optimal"``: each combination's weights by the compiled
+    Newton iteration (``_kernels.weights``), then the combination as a grasp of its own whose
+    contact shapes are ``M_i / (m beta_i)``: its Eq. 13 ellipsoid at level m is the optimal-weight
+    ellipsoid (``sum_i M_i / beta_i`` at level 1), so the kernels' measures are that ellipsoid's and
+    e = m phi, as the reference reports. Grasps the kernels flag go to the reference."""
+    from ellipgrasp.methods._kernels.scalings import compiled_weights
+
+    flat = grasp.reshape(-1)
+    B, m, J = flat.size, grasp.contact_count, len(combos)
+    centers, shapes = contact_terms(flat, cone, space)
+    D = centers.shape[-1]
+    res, per = np.empty((3 if early else 6, B)), np.empty((4, B, J))
+    chunk = max(1, CHUNK_ENTRIES // (J * m * D * D))
+    one = np.zeros((1, m), dtype=np.intp)
+    for start in range(0, B, chunk):
+        part = slice(start, min(B, start + chunk))
+        b = part.stop - part.start
+        C, M = centers[part][:, np.arange(m), combos], shapes[part][:, np.arange(m), combos]  # (b, J, m, D(, D))
+        beta = compiled_weights(M.reshape(b * J, m, D, D), C.sum(axis=2).reshape(b * J, D))[0]
+        M = M / (m * beta.reshape(b, J, m))[..., None, None]
+        sub, sub_per, _ = _kernels.run(one, _kernels.SUMMARY if early else _kernels.FULL,
+                                       centers=C.reshape(b * J, m, 1, D), shapes=M.reshape(b * J, m, 1, D, D))
+        res[:, part] = _combined(sub.reshape(len(sub), b, J), early)
+        if not early:
+            per[:, part] = sub_per.reshape(4, b, J)
+    flagged = int(np.count_nonzero(res[-1] == 1.0))
+    count_deferred(B, flagged)
+    if flagged:
+        _redo(res, per, flat, cone, space, combos, early, "optimal")
+    return res, per
+
+
+def _combined(sub: np.ndarray, early: bool) -> np.ndarray:
+    """Per-grasp rows from its J one-combination grasps' rows sub (rows, b, J): force closure where
+    every combination is; FULL: the minima; SUMMARY: d_min, or the margin of the first failing
+    combination; status 1 where any combination has it."""
+    fc = np.all(sub[0] == 1.0, axis=1)
+    status = np.any(sub[-1] == 1.0, axis=1)
+    if early:
+        first = np.argmax(sub[0] != 1.0, axis=1)
+        quality = np.where(fc, sub[1].min(axis=1), sub[1][np.arange(len(first)), first])
+        return np.stack([fc, quality, status]).astype(np.float64)
+    d1, d2, distance = sub[2].min(axis=1), sub[3].min(axis=1), sub[4].min(axis=1)
+    return np.stack([fc, np.minimum(d1, d2), d1, d2, distance, status]).astype(np.float64)
 
 
 def screening_scores(points: np.ndarray, normals: np.ndarray, center: np.ndarray, torque_scale: float,

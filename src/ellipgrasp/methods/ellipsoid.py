@@ -22,7 +22,7 @@ from ellipgrasp.methods import _kernels
 from ellipgrasp.methods._measures import eigen_terms
 from ellipgrasp.methods._scaling import search_scalings
 from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
-from ellipgrasp.methods.compiled import PER_ROWS, compiled_arrays, count_deferred, kernel_inputs
+from ellipgrasp.methods.compiled import PER_ROWS, compiled_arrays, count_deferred, kernel_inputs, weighted_arrays
 from ellipgrasp.methods.gws import CHUNK_ENTRIES, combinations, contact_terms, gws_ellipsoids, weighted_ellipsoids
 from ellipgrasp.methods.reference import reference_arrays, summarise
 from ellipgrasp.methods.support_refine import refine_on_cones, weakest_directions
@@ -72,12 +72,14 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: Space = "wrench",
     return verdict.reshape(grasp.batch_shape)
 
 
-def best_scalings(grasp: Grasp, cone, space: Space = "wrench", weights: Weights = "uniform", rounds: int = 8) -> np.ndarray:
+def best_scalings(grasp: Grasp, cone, space: Space = "wrench", weights: Weights = "uniform", rounds: int = 8,
+                  kernel: Kernel = "auto") -> np.ndarray:
     """Per-contact scalings t in (0, 1] of the cone model that bring the origin deepest inside.
 
     The objective is the worst combination's ``e_j / m`` (uniform weights) or ``phi_j`` (optimal
     weights) with contact i's ellipsoids scaled by t_i (centre t_i c, shape t_i^2 M); the origin is
-    inside every combination where it is below 1. Returns (..., m).
+    inside every combination where it is below 1. ``kernel``: ``"auto"`` / ``"numba"`` (compiled,
+    ``_kernels.scalings``) or ``"numpy"`` (the reference). Returns (..., m).
     """
     cone = resolve_cone(cone)
     flat = grasp.reshape(-1)
@@ -86,6 +88,13 @@ def best_scalings(grasp: Grasp, cone, space: Space = "wrench", weights: Weights 
     centers, shapes = contact_terms(flat, cone, space)
     # a scaled max force stays above min_force (by a relative 1e-6, so the scaled model is a valid cone)
     lowest = np.minimum(1.0, flat.min_force / flat.max_force * (1.0 + 1e-6))
+    if kernel != "numpy":
+        from ellipgrasp.methods._kernels import scalings
+
+        kind = scalings.OPTIMAL if weights == "optimal" else scalings.UNIFORM
+        t = scalings.compiled_scalings(kind, centers, shapes, shapes, lowest, np.zeros(flat.size, dtype=bool),
+                                       rounds, combos)
+        return t.reshape(grasp.batch_shape + (m,))
     D = centers.shape[-1]
     chunk = max(1, CHUNK_ENTRIES // (len(combos) * m * D * D))
     t = np.empty((flat.size, m))
@@ -113,7 +122,7 @@ def _scalings_chunk(centers, shapes, combos, weights, rounds, lowest):
 
 
 def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: Space, combos: np.ndarray, weights: str,
-             force_closure: np.ndarray):
+             force_closure: np.ndarray, kernel: str):
     """Quality on the true cones of ``original`` from the weakest directions of ``model``'s GWS
     ellipsoids (support_refine), for the grasps the ellipsoid verdict accepts.
 
@@ -131,8 +140,8 @@ def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: Space, c
     for start in range(0, len(accepted), chunk):
         rows = accepted[start:start + chunk]
         part = slice(start, start + len(rows))
-        c, A_inv, level = weighted_ellipsoids(centers[part], shapes[part], combos, weights)
-        v, u, ok = refine_on_cones(flat_original[rows], weakest_directions(A_inv, c, level), space)
+        c, A_inv, level = weighted_ellipsoids(centers[part], shapes[part], combos, weights, kernel)
+        v, u, ok = refine_on_cones(flat_original[rows], weakest_directions(A_inv, c, level), space, kernel=kernel)
         value[rows], direction[rows], possible[rows] = v, u, ok
     return value, direction, possible
 
@@ -191,7 +200,7 @@ def evaluate_ellipsoid(
         maximise
         ``c^T (sum_i M_i / beta_i)^-1 c``, so that its verdict is exactly whether the origin lies in
         the Minkowski sum of that combination's ellipsoids; the measures are those of that
-        ellipsoid at level 1, ``combination_e`` = m phi; numpy only).
+        ellipsoid at level 1, ``combination_e`` = m phi; compiled like the paper's model).
     scaling : beyond the paper: first search per-contact scalings t_i in (0, 1] of the cone model
         (:func:`best_scalings`; the model of contact i then uses max force t_i max_force_i, still
         inside its cone) that bring the origin deepest inside, then evaluate the scaled model; the
@@ -222,9 +231,7 @@ def evaluate_ellipsoid(
     scaling = require_bool(scaling, "scaling")
     refine = require_bool(refine, "refine")
     cone = resolve_cone(cone)
-    if weights == "optimal" and kernel == "numba":
-        raise ValueError("kernel 'numba' computes the uniform weights only; use weights='uniform' or kernel='numpy'.")
-    use_numba = weights == "uniform" and _use_numba(kernel, confocal)
+    use_numba = _use_numba(kernel, confocal)
     early = bool(early_rejection)
     cone_option = cone.name if cone.name != "custom" else [list(t) for t in cone.ellipsoids]
     options = {"cone": cone_option, "space": space, "confocal": confocal, "early_rejection": early,
@@ -234,14 +241,15 @@ def evaluate_ellipsoid(
     scalings = None
     original = grasp
     if scaling:
-        scalings = best_scalings(grasp, cone, space, weights)
+        scalings = best_scalings(grasp, cone, space, weights, kernel="numpy" if kernel == "numpy" else "numba")
         grasp = grasp.with_forces(max_force=grasp.max_force * scalings)
     m = grasp.contact_count
     combos = combinations(m, cone.count)
     J = len(combos)
     batch = grasp.batch_shape
     if use_numba:
-        res, per = compiled_arrays(grasp, cone, space, combos, early)
+        arrays = weighted_arrays if weights == "optimal" else compiled_arrays
+        res, per = arrays(grasp, cone, space, combos, early)
         rows = res.reshape(res.shape[:1] + batch)  # rows[k, ...]: a 0-d array for one grasp, as elsewhere
         force_closure, d_min = rows[0, ...] == 1.0, rows[1, ...]
         extras = {"d_min": d_min}
@@ -260,7 +268,8 @@ def evaluate_ellipsoid(
                 extras[f"combination_{key}"] = per[key].reshape(batch + (J,))
     extras["combinations"] = combos
     if refine:
-        value, direction, possible = _refined(original, grasp, cone, space, combos, weights, force_closure)
+        value, direction, possible = _refined(original, grasp, cone, space, combos, weights, force_closure,
+                                              "numba" if use_numba else "numpy")
         value, possible = value.reshape(batch), possible.reshape(batch)
         force_closure = np.asarray(force_closure) & possible
         d_min = np.where(np.isnan(value), d_min, np.where(possible, value, np.minimum(value, 0.0)))

@@ -95,15 +95,22 @@ def combine(centers: np.ndarray, shapes: np.ndarray, combos: np.ndarray):
     return c, A_inv
 
 
-def weighted_ellipsoids(centers: np.ndarray, shapes: np.ndarray, combos: np.ndarray, weights: str):
+def weighted_ellipsoids(centers: np.ndarray, shapes: np.ndarray, combos: np.ndarray, weights: str,
+                        kernel: str = "numpy"):
     """Each combination's GWS ellipsoid: c (B, J, D), A^-1 (B, J, D, D) and its level.
 
     ``"uniform"``: Eq. 13 at level m; ``"optimal"``: the optimal-weight outer ellipsoid of the
-    combination's Minkowski sum at level 1.
+    combination's Minkowski sum at level 1 (its weights compiled unless ``kernel="numpy"``).
     """
     if weights == "optimal":
         idx = np.arange(combos.shape[1])
         c = centers[:, idx, combos].sum(axis=-2)
-        return c, optimal_weights(shapes[:, idx, combos], c)[2], 1.0
+        M = shapes[:, idx, combos]
+        if kernel == "numpy":
+            return c, optimal_weights(M, c)[2], 1.0
+        from ellipgrasp.methods._kernels.scalings import compiled_weights
+
+        B, J, m, D = M.shape[:4]
+        return c, compiled_weights(M.reshape(B * J, m, D, D), c.reshape(B * J, D))[2].reshape(B, J, D, D), 1.0
     c, A_inv = combine(centers, shapes, combos)
     return c, A_inv, float(combos.shape[1])

@@ -71,7 +71,7 @@ def weakest_directions(A_inv: np.ndarray, c: np.ndarray, level: float) -> np.nda
 
 def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: Space = "wrench", starts: int = STARTS,
                     rounds: int = ROUNDS, proposals: int = PROPOSALS, step: float = STEP, samples: int = SAMPLES,
-                    seed: int = 0):
+                    seed: int = 0, kernel: str = "auto"):
     """Lowest true-cone support value reachable from candidate directions.
 
     Parameters
@@ -81,6 +81,8 @@ def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: Space = "wrench
     samples : seeded random directions (and the 2D axis directions) added to the candidates.
     starts, rounds, proposals, step, seed : the local search (:func:`exact.local_search`) from the
         ``starts`` candidates with the lowest h.
+    kernel : ``"auto"`` / ``"numba"`` (the compiled search, ``_kernels.support``) or ``"numpy"``
+        (the reference); the same candidates, proposals and decisions.
 
     Returns
     -------
@@ -90,6 +92,13 @@ def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: Space = "wrench
         then lies in a half-space through the origin, up to the exact method's tolerance).
     """
     args = support_data(contact_data(grasp, space))
+    if kernel != "numpy":
+        from ellipgrasp.methods._kernels.support import compiled_refine
+
+        G, n, mu, fmax, fmin = args
+        values, found = compiled_refine(G, n, mu, fmax, fmin, directions, int(samples), int(starts), int(rounds),
+                                        int(proposals), float(step), int(seed))
+        return _best(grasp, values, found)
     if samples:
         fixed = sample_directions(int(samples), directions.shape[-1], seed)
         directions = np.concatenate([directions, np.broadcast_to(fixed, directions.shape[:1] + fixed.shape)], axis=1)
@@ -98,6 +107,11 @@ def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: Space = "wrench
     pick = np.argsort(h, axis=1, kind="stable")[:, :K]
     u = np.take_along_axis(directions, pick[..., None], axis=1)
     values, found = local_search(args, u, np.take_along_axis(h, pick, axis=1), "linf", rounds, step, proposals, seed)
+    return _best(grasp, values, found)
+
+
+def _best(grasp: Grasp, values: np.ndarray, found: np.ndarray):
+    """The lowest of each grasp's (B, K) values, its direction, and whether it is above the tolerance."""
     best = np.argmin(values, axis=1)
     rows = np.arange(len(best))
     value = values[rows, best]

@@ -1,0 +1,98 @@
+"""The optimal weights of a Minkowski sum's outer ellipsoid: Newton on the simplex, numpy and compiled,
+and the ellipsoid method's weights="optimal" and scaling=True through the kernels."""
+
+import numpy as np
+import pytest
+
+from ellipgrasp import evaluate
+from ellipgrasp.cones import resolve_cone
+from ellipgrasp.methods._kernels.scalings import compiled_weights
+from ellipgrasp.methods._weights import FLOOR, optimal_weights
+from ellipgrasp.methods.ellipsoid import best_scalings
+from ellipgrasp.methods.gws import combinations, contact_terms
+from ellipgrasp.testing import random_grasps
+
+
+def _sums(count, contacts, seed, cone="single"):
+    g = random_grasps(count, contacts, seed=seed, friction=0.7)
+    cone = resolve_cone(cone)
+    centers, shapes = contact_terms(g, cone)
+    combos, idx = combinations(contacts, cone.count), np.arange(contacts)
+    c = centers[:, idx, combos].sum(axis=-2).reshape(-1, 6)
+    return shapes[:, idx, combos].reshape(-1, contacts, 6, 6), c
+
+
+def _phi(M, c, beta):
+    S = np.einsum("bmDE,bm->bDE", M, 1.0 / beta)
+    return np.einsum("bD,bD->b", c, np.linalg.solve(S, c[..., None])[..., 0])
+
+
+@pytest.mark.parametrize("contacts", [3, 4, 5])
+def test_the_weights_maximise_phi_on_the_floored_simplex(contacts):
+    """No weights drawn at random on the simplex (floored as the iteration floors them), nor the
+    paper's uniform ones, nor any vertex-leaning mixture give a larger phi."""
+    M, c = _sums(40, contacts, seed=60 + contacts)
+    beta, phi, S = optimal_weights(M, c)
+    np.testing.assert_allclose(beta.sum(axis=1), 1.0, rtol=1e-12)
+    assert np.all(beta >= FLOOR / contacts * (1 - 1e-12))
+    np.testing.assert_allclose(S, np.einsum("bmDE,bm->bDE", M, 1.0 / beta), rtol=1e-12)
+    rng = np.random.default_rng(contacts)
+    floor = FLOOR / contacts
+    for alpha in (0.2, 1.0, 5.0):
+        trial = rng.dirichlet(np.full(contacts, alpha), size=(200, len(c)))
+        trial = floor + (1.0 - contacts * floor) * trial
+        values = np.stack([_phi(M, c, t) for t in trial])
+        assert np.all(values <= phi * (1 + 1e-9))
+    assert np.all(_phi(M, c, np.full_like(beta, 1.0 / contacts)) <= phi * (1 + 1e-12))
+
+
+def test_the_weights_meet_the_optimality_conditions():
+    """At the maximum the gradient q_i / beta_i^2 (q_i = x^T M_i x) is the same for every weight
+    above the floor and no larger for a weight on it (differentiated here by central differences
+    of phi, independently of the iteration's Hessian)."""
+    M, c = _sums(30, 4, seed=71)
+    beta, phi, _ = optimal_weights(M, c)
+    h = 1e-7
+    grad = np.stack([(_phi(M, c, beta + h * np.eye(4)[i]) - _phi(M, c, beta - h * np.eye(4)[i])) / (2 * h)
+                     for i in range(4)], axis=1)
+    free = beta > FLOOR / 4 * (1 + 1e-9)
+    for b in range(len(c)):
+        level = grad[b, free[b]].mean()
+        np.testing.assert_allclose(grad[b, free[b]], level, rtol=1e-5)
+        assert np.all(grad[b, ~free[b]] <= level * (1 + 1e-5))
+
+
+def test_compiled_weights_equal_the_reference():
+    M, c = _sums(60, 4, seed=72, cone="paper")
+    beta, phi, S = optimal_weights(M, c)
+    fast_beta, fast_phi, fast_S = compiled_weights(M, c)
+    np.testing.assert_allclose(fast_phi, phi, rtol=1e-10)
+    np.testing.assert_allclose(fast_beta, beta, rtol=1e-6, atol=1e-9)  # flat maxima: see docs/method.md
+    np.testing.assert_allclose(fast_S, np.einsum("bmDE,bm->bDE", M, 1.0 / fast_beta), rtol=1e-10)
+
+
+@pytest.mark.parametrize("cone", ["single", "paper"])
+def test_optimal_weights_through_the_kernels_equal_the_reference(cone):
+    """Verdicts identical; every value within 1e-6 of the numpy reference's (the weights are
+    determined only to about 1e-8 where phi is flat in them)."""
+    g = random_grasps(80, 4, seed=73, friction=0.6)
+    fast = evaluate(g, cone=cone, weights="optimal")
+    slow = evaluate(g, cone=cone, weights="optimal", kernel="numpy")
+    assert fast.options["kernel"] == "numba" and slow.options["kernel"] == "numpy"
+    np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
+    assert 0 < np.sum(slow.force_closure) < g.size
+    for key in ("quality", "d1", "d2", "distance", "combination_e", "combination_d1", "combination_distance"):
+        np.testing.assert_allclose(getattr(fast, key), getattr(slow, key), rtol=1e-6, atol=1e-9)
+    early = evaluate(g, cone=cone, weights="optimal", early_rejection=True)
+    slow_early = evaluate(g, cone=cone, weights="optimal", early_rejection=True, kernel="numpy")
+    np.testing.assert_array_equal(early.force_closure, slow_early.force_closure)
+    np.testing.assert_allclose(early.quality, slow_early.quality, rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("weights", ["uniform", "optimal"])
+def test_compiled_scaling_search_equals_the_reference(weights):
+    g = random_grasps(40, 4, seed=74)
+    fast = best_scalings(g, "single", weights=weights)
+    slow = best_scalings(g, "single", weights=weights, kernel="numpy")
+    np.testing.assert_array_equal(fast, slow)
+    assert np.any(fast < 1.0)
