@@ -31,6 +31,13 @@ def test_quick_study_writes_report(tmp_path, capsys):
     from ellipgrasp.studies.accuracy import MODELS
 
     assert [h["model"] for h in results["headline"]] == list(MODELS)
+    assert [h["model"] for h in results["headline_antipodal"]] == list(MODELS)
+    assert {r["sampler"] for r in results["rows"]} == {"facet", "antipodal"}
+    antipodal = [r for r in results["rows"] if r["sampler"] == "antipodal"]
+    facet = [r for r in results["rows"] if r["sampler"] == "facet"]
+    assert sum(r["exact_fc"] for r in antipodal) > sum(r["exact_fc"] for r in facet)  # mostly force closure
+    shares = [r["exact_certified_share"] for r in results["rows"] if r["exact_certified_share"] is not None]
+    assert shares and all(0.0 < x <= 1.0 + 1e-12 for x in shares)  # a lower bound over an upper bound
     sound = [r for r in results["rows"] if r["model"].startswith("sound")]
     assert all(r["false_positive_rate"] == 0.0 for r in sound)
     assert "Headline" in (out / "report.md").read_text() and "## Soft contacts" in (out / "report.md").read_text()

@@ -1,11 +1,13 @@
 """The accuracy study (``ellipgrasp accuracy --out DIR``): fast methods against the exact references.
 
-Random facet grasps on the Stanford bunny (when the paper extra is installed) and on an icosphere,
-3, 4 and 5 contacts, several friction values, max force 5 N. Every method is compared with
-``method="exact"`` (circular cones: SOCP verdict, support-function L-infinity epsilon): verdict
-agreement, false-positive rate (says force closure, exact says not: optimistic), false-negative
-rate, Pearson and Spearman correlation of quality with the exact epsilon on the grasps both call
-force closure, and the time per grasp.
+Random facet grasps and antipodal-style candidates (an antipodal pair plus surface contacts: mostly
+force closure, what a planner scores, where the verdict is harder) on the Stanford bunny (when the
+paper extra is installed) and on an icosphere, 3, 4 and 5 contacts, several friction values, max
+force 5 N. Every method is compared with ``method="exact"`` (circular cones: SOCP verdict,
+support-function L-infinity epsilon, with its certified lower bound): verdict agreement,
+false-positive rate (says force closure, exact says not: optimistic), false-negative rate, Pearson
+and Spearman correlation of quality with the exact epsilon on the grasps both call force closure,
+and the time per grasp (every option compiled).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from ellipgrasp.choices import Method
 from ellipgrasp.cones import model_fit
 from ellipgrasp.evaluation import evaluate
 from ellipgrasp.grasp import Grasp
-from ellipgrasp.mesh import SHAPES, MeshObject, bunny_object, facet_grasps, mesh_object
+from ellipgrasp.mesh import SHAPES, MeshObject, antipodal_grasps, bunny_object, facet_grasps, mesh_object
 from ellipgrasp.studies.tables import markdown_table
 
 #: name -> (method, options): the fast methods judged against the exact reference.
@@ -40,6 +42,8 @@ MODELS: dict[str, tuple[Method, dict[str, Any]]] = {
                                                                          "scaling": True, "refine": True}),
     "sound (inner ellipsoids)": ("sound", {}),
 }
+#: Grasp samplers of the study: random facet grasps, antipodal-style candidates.
+SAMPLERS = {"facet": facet_grasps, "antipodal": antipodal_grasps}
 FULL: dict[str, Any] = {"grasps": 300, "contacts": (3, 4, 5), "frictions": (0.3, 0.5, 0.8),
                         "soft_grasps": 200, "soft_contacts": (2, 3, 4), "torsions": (0.001, 0.01)}
 QUICK: dict[str, Any] = {"grasps": 40, "contacts": (4,), "frictions": (0.5,),
@@ -87,39 +91,58 @@ def run_accuracy(out: str, quick: bool = False, seed: int = 0, show: bool = True
     rows: list[dict[str, Any]] = []
     scatter: dict[str, tuple[list, list, list, list]] = {name: ([], [], [], []) for name in MODELS}
     start = time.perf_counter()
-    for obj in study_objects():
-        for fingers in settings["contacts"]:
-            for friction in settings["frictions"]:
-                if show:
-                    print(f"{obj.name}, {fingers} contacts, friction {friction} ...", file=sys.stderr)
-                grasps = facet_grasps(obj, fingers, settings["grasps"], friction, 5.0, seed=seed + 100 * fingers)
-                t0 = time.perf_counter()
-                exact = evaluate(grasps, "exact")
-                exact_time = (time.perf_counter() - t0) / grasps.size
-                for name, (method, options) in MODELS.items():
-                    evaluate(grasps[:2], method, **options)  # compile / warm up
-                    t0 = time.perf_counter()
-                    fast = evaluate(grasps, method, **options)
-                    seconds = (time.perf_counter() - t0) / grasps.size
-                    row = {"object": "bunny" if "bunny" in obj.name.lower() else obj.name, "contacts": fingers,
-                           "friction": friction, "model": name,
-                           "seconds_per_grasp": seconds, "exact_seconds_per_grasp": exact_time, **compare(fast, exact)}
-                    rows.append(row)
-                    for store, value in zip(scatter[name], (fast.quality, exact.quality, fast.force_closure,
-                                                             exact.force_closure)):
-                        store.append(np.asarray(value))
+    for obj, sampler, fingers, friction in _cases(settings):
+        if show:
+            print(f"{obj.name}, {sampler}, {fingers} contacts, friction {friction} ...", file=sys.stderr)
+        grasps = SAMPLERS[sampler](obj, fingers, settings["grasps"], friction, 5.0, seed=seed + 100 * fingers)
+        t0 = time.perf_counter()
+        exact = evaluate(grasps, "exact")
+        exact_time = (time.perf_counter() - t0) / grasps.size
+        bounds = _certified_share(exact)
+        for name, (method, options) in MODELS.items():
+            evaluate(grasps[:2], method, **options)  # compile / warm up
+            t0 = time.perf_counter()
+            fast = evaluate(grasps, method, **options)
+            seconds = (time.perf_counter() - t0) / grasps.size
+            row = {"object": "bunny" if "bunny" in obj.name.lower() else obj.name, "sampler": sampler,
+                   "contacts": fingers, "friction": friction, "model": name, "seconds_per_grasp": seconds,
+                   "exact_seconds_per_grasp": exact_time, "exact_certified_share": bounds,
+                   **compare(fast, exact)}
+            rows.append(row)
+            for store, value in zip(scatter[name], (fast.quality, exact.quality, fast.force_closure,
+                                                     exact.force_closure)):
+                store.append(np.asarray(value))
     soft = soft_rows(study_objects()[0], settings, seed, show)
     figures = _figures(out, scatter)
     fits = {name: model_fit(name, 0.5) for name in ("single", "paper", "tight")}
     results = {"model_fit": fits, "targets": targets(rows, scatter),
                "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()},
-               "rows": rows, "soft_rows": soft, "headline": headline(rows), "elapsed_s": time.perf_counter() - start,
+               "rows": rows, "soft_rows": soft, "headline": headline(rows),
+               "headline_antipodal": headline(rows, "antipodal"), "elapsed_s": time.perf_counter() - start,
                "figures": figures}
     with open(os.path.join(out, "results.json"), "w") as handle:
         json.dump(results, handle, indent=2)
     with open(os.path.join(out, "report.md"), "w") as handle:
         handle.write(_markdown(results, quick))
     return results
+
+
+def _cases(settings: dict):
+    """(object, sampler, contacts, friction) of every configuration of the study."""
+    for obj in study_objects():
+        for sampler in SAMPLERS:
+            for fingers in settings["contacts"]:
+                for friction in settings["frictions"]:
+                    yield obj, sampler, fingers, friction
+
+
+def _certified_share(exact) -> float | None:
+    """Median of the exact reference's certified lower bound over its epsilon (its search's upper
+    bound) on the grasps it calls force closure: how tight its epsilon is certified."""
+    fc = np.asarray(exact.force_closure)
+    if not fc.any():
+        return None
+    return float(np.median(np.asarray(exact.epsilon_lower)[fc] / np.asarray(exact.quality)[fc]))
 
 
 def soft_rows(obj: MeshObject, settings: dict, seed: int, show: bool) -> list[dict]:
@@ -144,13 +167,13 @@ def soft_rows(obj: MeshObject, settings: dict, seed: int, show: bool) -> list[di
     return rows
 
 
-def headline(rows: list[dict]) -> list[dict]:
-    """Per model, the row of 4-contact bunny grasps at friction 0.5 (the paper's setting), or the
-    first 4-contact row where the bunny is missing."""
+def headline(rows: list[dict], sampler: str = "facet") -> list[dict]:
+    """Per model, the row of 4-contact bunny grasps of ``sampler`` at friction 0.5 (the paper's
+    setting), or the first such 4-contact row where the bunny is missing."""
     out = []
     for name in MODELS:
-        pick = [r for r in rows if r["model"] == name and r["contacts"] == 4 and r["friction"] == 0.5
-                and r["object"] == "bunny"] or [r for r in rows if r["model"] == name and r["contacts"] == 4]
+        mine = [r for r in rows if r["model"] == name and r["contacts"] == 4 and r.get("sampler", "facet") == sampler]
+        pick = [r for r in mine if r["friction"] == 0.5 and r["object"] == "bunny"] or mine
         if pick:
             out.append(dict(pick[0]))
     return out
@@ -208,11 +231,8 @@ def _markdown(results: dict, quick: bool) -> str:
              f"Command: `ellipgrasp accuracy{' --quick' if quick else ''}`; {results['elapsed_s']:.0f} s. Max force 5 N, "
              "min force 0, L-infinity GWS, torque scale 1 / (largest vertex distance from the centre of mass).", "",
              "## Headline (4 contacts, friction 0.5)", ""]
-    head = ["model", "object", "grasps", "agreement", "false positive", "false negative", "Pearson", "Spearman", "time / grasp"]
-    lines.append(markdown_table(head, [[h["model"], h["object"], h["grasps"], _fmt(h["agreement"], True),
-                                        _fmt(h["false_positive_rate"], True), _fmt(h["false_negative_rate"], True),
-                                        _fmt(h["pearson"]), _fmt(h["spearman"]), f"{1e6 * h['seconds_per_grasp']:.0f} us"]
-                                       for h in results["headline"]]))
+    for key, title in (("headline", "random facet grasps"), ("headline_antipodal", "antipodal-style candidates")):
+        lines += [f"{title}:", "", _headline_table(results.get(key) or []), ""]
     t = results["targets"]
     met = lambda ok: "met" if ok else "missed"  # noqa: E731
     lines += ["", "## Targets", "",
@@ -239,13 +259,17 @@ def _markdown(results: dict, quick: bool) -> str:
                                         " / ".join(str(f["ellipsoids"] ** m) for m in (3, 4, 5))]
                                        for name, f in results["model_fit"].items()]))
     lines += ["", "## Every configuration", ""]
-    head = ["object", "contacts", "friction", "model", "exact FC", "agreement", "FP", "FN", "Pearson", "Spearman",
-            "time / grasp", "exact time / grasp"]
-    lines.append(markdown_table(head, [[r["object"], r["contacts"], r["friction"], r["model"], r["exact_fc"],
+    lines += ["The exact reference's epsilon is its direction search's value, an upper bound; `certified` is the median "
+              "of its certified lower bound over it on the grasps it calls force closure.", ""]
+    head = ["object", "grasps of", "contacts", "friction", "model", "exact FC", "agreement", "FP", "FN", "Pearson",
+            "Spearman", "time / grasp", "exact time / grasp", "certified"]
+    lines.append(markdown_table(head, [[r["object"], r.get("sampler", "facet"), r["contacts"], r["friction"], r["model"],
+                                        r["exact_fc"],
                                         _fmt(r["agreement"], True), _fmt(r["false_positive_rate"], True),
                                         _fmt(r["false_negative_rate"], True), _fmt(r["pearson"]), _fmt(r["spearman"]),
-                                        f"{1e6 * r['seconds_per_grasp']:.0f} us",
-                                        f"{1e3 * r['exact_seconds_per_grasp']:.1f} ms"] for r in results["rows"]]))
+                                        _fmt_time(r["seconds_per_grasp"]),
+                                        f"{1e3 * r['exact_seconds_per_grasp']:.1f} ms",
+                                        _fmt(r.get("exact_certified_share"), True)] for r in results["rows"]]))
     lines += ["", "## Figures", ""]
     lines += [f"![{name}]({file})" for name, file in results["figures"].items()]
     lines += _soft_markdown(results)
@@ -253,6 +277,19 @@ def _markdown(results: dict, quick: bool) -> str:
 
 
 __all__ = ["compare", "headline", "run_accuracy", "study_objects"]
+
+
+def _headline_table(rows: list[dict]) -> str:
+    head = ["model", "object", "grasps", "exact FC", "agreement", "false positive", "false negative", "Pearson",
+            "Spearman", "time / grasp"]
+    return markdown_table(head, [[h["model"], h["object"], h["grasps"], h["exact_fc"], _fmt(h["agreement"], True),
+                                  _fmt(h["false_positive_rate"], True), _fmt(h["false_negative_rate"], True),
+                                  _fmt(h["pearson"]), _fmt(h["spearman"]), _fmt_time(h["seconds_per_grasp"])]
+                                 for h in rows])
+
+
+def _fmt_time(seconds: float) -> str:
+    return f"{1e6 * seconds:.1f} us" if seconds < 1e-4 else f"{1e6 * seconds:.0f} us"
 
 
 def _soft_markdown(results: dict) -> list[str]:

@@ -13,6 +13,7 @@ from typing import Any
 from ellipgrasp.evaluation import evaluate
 from ellipgrasp.mesh import SHAPES, MeshObject, facet_grasps, mesh_object
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
+from ellipgrasp.studies.bench_accurate import format_accurate, run_accurate
 from ellipgrasp.studies.bench_methods import format_methods, measure_methods
 from ellipgrasp.studies.bench_workloads import (
     SOFT_TORSION,
@@ -140,6 +141,7 @@ def run_bench(quick: bool = False, seed: int = 0, show: bool = True) -> dict:
                                   "fc_only_grasps_per_second": spread(results["workloads"], "fc_only_grasps_per_second")}
     few = _grasps(obj, 4, METHOD_GRASPS[quick], seed + 98)
     results["methods"] = {"grasps": few.size, "contacts": 4, "rows": measure_methods(few, show)}
+    results["accurate"] = {"contacts": 4, "sampler": "antipodal", "rows": run_accurate(obj, quick, seed, show)}
     one = _grasps(obj, 4, 1, seed + 99)[0]
     evaluate(one)
     results["single_grasp_us"] = median_seconds(lambda: evaluate(one), repeats=2001, warmup=50) * 1e6
@@ -208,6 +210,9 @@ def format_bench(results: dict) -> str:
         f"{results['single_grasp_verdict_us']:.1f} us",
         f"slower methods, {results['methods']['contacts']}-contact grasps of the same workload:",
         format_methods(results["methods"]["rows"], results["methods"]["grasps"]),
+        "",
+        "accurate configurations, 4-contact antipodal-style candidates (every option compiled):",
+        format_accurate(results["accurate"]["rows"]),
         "",
         f"start-up: import ellipgrasp {results['import_s']:.2f} s (python alone {results['python_start_s']:.2f} s), "
         f"second CLI run {results['cli_second_run_s']:.2f} s",
