@@ -9,7 +9,10 @@ the bunny, box, cylinder and capsule, 4 contacts), verdict + d_min and verdict o
 on every grasp and every value on a tenth, each against the reference, with the share of grasps the
 kernels left to the reference.
 
-    python benchmarks/verify_kernels.py [--grasps 1000000] [--workloads]
+``--accurate``: the options beyond the paper (optimal weights, scalings, refinement, the sound
+method) on the same workloads, each compiled against its numpy reference.
+
+    python benchmarks/verify_kernels.py [--grasps 1000000] [--workloads | --accurate]
 """
 
 import argparse
@@ -67,12 +70,56 @@ def verify_workloads(grasps: int, chunk: int) -> None:
     print("PASS" if ok else "FAIL")
 
 
+#: The options beyond the paper checked by ``--accurate`` (method, options, the extras compared).
+ACCURATE = (
+    ("ellipsoid", {"cone": "single", "weights": "optimal"}, KEYS),
+    ("ellipsoid", {"cone": "paper", "weights": "optimal"}, KEYS),
+    ("ellipsoid", {"cone": "single", "weights": "optimal", "scaling": True}, KEYS + ("scalings",)),
+    ("ellipsoid", {"refine": True}, ("quality", "refined_quality")),
+    ("sound", {}, ("quality", "threshold_scalings", "sqrt_scalings", "threshold_distance", "sqrt_distance")),
+)
+
+
+def verify_accurate(grasps: int, chunk: int) -> None:
+    """The compiled options beyond the paper against their numpy reference on every workload of the
+    bench's planner table (4 contacts): verdicts, and values relative to max(|reference|, 1e-3 x
+    the largest) as elsewhere; also how many values differ by more than 1e-9 that way."""
+    from ellipgrasp.mesh import bunny_object
+    from ellipgrasp.studies.bench_workloads import SAMPLERS, sample, workload_objects
+
+    for obj in workload_objects(bunny_object()):
+        for sampler in SAMPLERS:
+            for method, options, keys in ACCURATE:
+                start, worst, mismatches, above, done = time.perf_counter(), {}, 0, 0, 0
+                for index, first in enumerate(range(0, grasps, chunk)):
+                    g = sample(obj, sampler, 4, min(chunk, grasps - first), 2000 + index)
+                    fast, slow = (evaluate(g, method, kernel=k, **options) for k in ("numba", "numpy"))
+                    mismatches += int(np.sum(fast.force_closure != slow.force_closure))
+                    for key in keys:
+                        x, y = np.asarray(getattr(fast, key)), np.asarray(getattr(slow, key))
+                        both = np.isfinite(y)
+                        mismatches += int(np.sum(np.isfinite(x) != both))
+                        x, y = x[both & np.isfinite(x)], y[both & np.isfinite(x)]
+                        scale = max(1.0, float(np.max(np.abs(y), initial=0.0)))
+                        excess = np.abs(x - y) / np.maximum(np.abs(y), 1e-3 * scale)
+                        worst[key] = max(worst.get(key, 0.0), float(np.max(excess, initial=0.0)))
+                        above += int(np.sum(excess > 1e-9))
+                    done += g.size
+                name = method + " " + " ".join(f"{k}={v}" for k, v in options.items())
+                print(f"{obj.name.split(' ')[0]} {sampler} {name}: {done} grasps, verdict mismatches {mismatches}, "
+                      f"worst relative {max(worst.values()):.1e} ({max(worst, key=worst.get)}), values above 1e-9: "
+                      f"{above}, {time.perf_counter() - start:.0f} s", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--grasps", type=int, default=1_000_000)
     parser.add_argument("--chunk", type=int, default=20_000)
     parser.add_argument("--workloads", action="store_true", help="the bench's planner workloads, every mode")
+    parser.add_argument("--accurate", action="store_true", help="the options beyond the paper on those workloads")
     args = parser.parse_args()
+    if args.accurate:
+        return verify_accurate(args.grasps, args.chunk)
     if args.workloads:
         return verify_workloads(args.grasps, args.chunk)
     try:

@@ -95,6 +95,18 @@ def test_evaluate_refine_flag_gives_the_refined_quality(capsys):
         assert item["quality"] == pytest.approx(float(evaluate(grasp, refine=True).quality), rel=1e-12)
 
 
+def test_evaluate_preset_flag_gives_the_presets_options(capsys):
+    from ellipgrasp import evaluate
+    from ellipgrasp.io import read_grasps
+
+    assert main(["evaluate", str(EXAMPLE), "--preset", "accurate", "--format", "json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["options"]["preset"] == "accurate" and out["options"]["weights"] == "optimal"
+    for item, (_, grasp) in zip(out["grasps"], read_grasps(EXAMPLE)):
+        expected = evaluate(grasp, cone="single", weights="optimal", scaling=True, refine=True)
+        assert item["quality"] == pytest.approx(float(expected.quality), rel=1e-12)
+
+
 def _one_error_line(capsys) -> str:
     """The one line on stderr of a run that failed (asserts there is one and no traceback)."""
     err = capsys.readouterr().err

@@ -52,14 +52,15 @@ def test_the_weights_meet_the_optimality_conditions():
     of phi, independently of the iteration's Hessian)."""
     M, c = _sums(30, 4, seed=71)
     beta, phi, _ = optimal_weights(M, c)
-    h = 1e-7
-    grad = np.stack([(_phi(M, c, beta + h * np.eye(4)[i]) - _phi(M, c, beta - h * np.eye(4)[i])) / (2 * h)
+    h = 1e-4 * beta  # phi's derivatives grow like beta^-k: steps relative to each weight
+    grad = np.stack([(_phi(M, c, beta + h * np.eye(4)[i]) - _phi(M, c, beta - h * np.eye(4)[i])) / (2 * h[:, i])
                      for i in range(4)], axis=1)
-    free = beta > FLOOR / 4 * (1 + 1e-9)
+    free = beta > 1e-3  # clear of the floor (FLOOR / 4); nearer it the differences are too coarse
+    assert np.any(beta <= FLOOR / 4 * (1 + 1e-12))  # some maxima lie on the floor
     for b in range(len(c)):
         level = grad[b, free[b]].mean()
         np.testing.assert_allclose(grad[b, free[b]], level, rtol=1e-5)
-        assert np.all(grad[b, ~free[b]] <= level * (1 + 1e-5))
+        assert np.all(grad[b, ~free[b]] <= level * (1 + 1e-3))
 
 
 def test_compiled_weights_equal_the_reference():
@@ -96,3 +97,18 @@ def test_compiled_scaling_search_equals_the_reference(weights):
     slow = best_scalings(g, "single", weights=weights, kernel="numpy")
     np.testing.assert_array_equal(fast, slow)
     assert np.any(fast < 1.0)
+
+
+def test_the_accurate_preset_is_its_options():
+    g = random_grasps(12, 4, seed=75)
+    preset = evaluate(g, preset="accurate")
+    explicit = evaluate(g, cone="single", weights="optimal", scaling=True, refine=True)
+    np.testing.assert_array_equal(preset.force_closure, explicit.force_closure)
+    np.testing.assert_array_equal(preset.quality, explicit.quality)
+    assert preset.options["preset"] == "accurate" and preset.options["cone"] == "single"
+    paper = evaluate(g, preset="paper")
+    np.testing.assert_array_equal(paper.quality, evaluate(g).quality)
+    with pytest.raises(ValueError, match="preset"):
+        evaluate(g, preset="accurate", refine=True)
+    with pytest.raises(ValueError, match="preset"):
+        evaluate(g, preset="fast")

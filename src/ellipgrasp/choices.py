@@ -18,6 +18,8 @@ ShapeName = Literal["box", "capsule", "cylinder", "icosphere", "cone", "torus"]
 Confocal = Literal["exact", "paper"]
 Kernel = Literal["auto", "numba", "numpy"]
 Weights = Literal["uniform", "optimal"]
+#: ellipsoid: named option sets (``methods.ellipsoid.PRESETS``).
+Preset = Literal["paper", "accurate"]
 #: polyhedral, exact: Minkowski sum (L-infinity) or convex hull of the union (L1) of the contact sets.
 Norm = Literal["linf", "l1"]
 #: polyhedral: the force-closure test.
@@ -34,6 +36,7 @@ SHAPE_NAMES: tuple[str, ...] = get_args(ShapeName)
 CONFOCAL_ROOTS: tuple[str, ...] = get_args(Confocal)
 KERNELS: tuple[str, ...] = get_args(Kernel)
 WEIGHTS: tuple[str, ...] = get_args(Weights)
+PRESETS: tuple[str, ...] = get_args(Preset)
 NORMS: tuple[str, ...] = get_args(Norm)
 TESTS: tuple[str, ...] = get_args(Test)
 BOUNDS: tuple[str, ...] = get_args(Bound)

@@ -20,9 +20,9 @@ from ellipgrasp.studies.tables import text_table
 
 def evaluate_command(args: argparse.Namespace) -> int:
     grasps = read_grasps(args.file)
-    given = {"cone": args.cone, "confocal": args.confocal, "refine": args.refine or None, "sides": args.sides,
-             "norm": args.norm, "test": args.test}
-    takes = {"ellipsoid": ("cone", "confocal", "refine"), "exact": ("norm",), "sound": (),
+    given = {"cone": args.cone, "confocal": args.confocal, "refine": args.refine or None, "preset": args.preset,
+             "sides": args.sides, "norm": args.norm, "test": args.test}
+    takes = {"ellipsoid": ("cone", "confocal", "refine", "preset"), "exact": ("norm",), "sound": (),
              "polyhedral": ("sides", "norm", "test")}[args.method]
     for key, value in given.items():
         if value is not None and key not in takes:

@@ -8,7 +8,7 @@ import math
 import sys
 from collections.abc import Callable
 
-from ellipgrasp.choices import CONE_NAMES, CONFOCAL_ROOTS, METHOD_NAMES, NORMS, SHAPE_NAMES, SPACES, TESTS
+from ellipgrasp.choices import CONE_NAMES, CONFOCAL_ROOTS, METHOD_NAMES, NORMS, PRESETS, SHAPE_NAMES, SPACES, TESTS
 from ellipgrasp.cli import commands
 
 #: Most pyramid sides accepted (a 64-sided pyramid is within 0.12 % of its circular cone; the
@@ -138,6 +138,8 @@ def _evaluate_parser(ev: argparse.ArgumentParser) -> None:
     ev.add_argument("--cone", choices=CONE_NAMES, help="ellipsoid cone model (default paper)")
     ev.add_argument("--confocal", choices=CONFOCAL_ROOTS, help="d2's confocal root (ellipsoid; default exact)")
     ev.add_argument("--refine", action="store_true", help="quality measured on the true cones (ellipsoid method)")
+    ev.add_argument("--preset", choices=PRESETS, help="ellipsoid option set: paper (the paper's model) or accurate "
+                                                      "(closest to the exact cones, about 1 ms a grasp)")
     ev.add_argument("--sides", type=_SIDES, help=f"pyramid sides, 3 to {MAX_SIDES} (polyhedral; default 6)")
     ev.add_argument("--norm", choices=NORMS, help="GWS kind (polyhedral, exact; default linf)")
     ev.add_argument("--test", choices=TESTS, help="force-closure test (polyhedral; default hull)")

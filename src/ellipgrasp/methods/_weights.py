@@ -29,6 +29,9 @@ NEWTON_ITERATIONS = 50
 FULL_STEP_GAIN = 1e-9
 CONVERGED_GAIN = 1e-14
 FLOOR = 1e-4
+#: Largest change of a weight in one step (the simplex has diameter 1; where phi is nearly linear in
+#: some weights, Newton's step along them is huge and the halving would land on rounding).
+MAX_STEP = 0.5
 
 
 def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = NEWTON_ITERATIONS):
@@ -39,7 +42,7 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = NEWTON_
     exactly when the origin lies in the sum (docs/method.md#optimal-weights). phi is concave in
     beta; it is maximised by Newton's method on the simplex with each beta_i >= ``FLOOR / m`` (a
     weight at its floor stays there while its gradient is below the others'; flat contact
-    ellipsoids often put the maximum there) from the paper's beta_i = 1/m: a checked step, halved
+    ellipsoids often put the maximum there) from :func:`start_weights`: a checked step, halved
     until phi rises, and a full step once the predicted gain is below ``FULL_STEP_GAIN`` phi. So
     beta converges to rounding and any two implementations agree on it.
 
@@ -55,7 +58,7 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = NEWTON_
     """
     lead, (m, D) = shapes.shape[:-3], shapes.shape[-3:-1]
     M, cc = shapes.reshape((-1, m, D, D)), c.reshape((-1, D))
-    beta = np.full((len(cc), m), 1.0 / m)
+    beta = start_weights(M)
     phi, x, S = _phi(M, cc, beta)
     live = np.isfinite(phi)
     floor = FLOOR / m
@@ -86,6 +89,18 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = NEWTON_
     return beta.reshape(lead + (m,)), phi.reshape(lead), S.reshape(lead + (D, D))
 
 
+def start_weights(M: np.ndarray) -> np.ndarray:
+    """The iteration's start (B, m): beta_i ~ sqrt(trace M_i), the optimum for balls (whose sum is the
+    ball of the summed radii), floored; scale-covariant, so contacts scaled down by a search start
+    where their weights will be (the paper's 1/m is far from there and Newton stalls on the floor)."""
+    m = M.shape[1]
+    size = np.sqrt(np.maximum(np.einsum("bmDD->bm", M), 0.0))
+    total = size.sum(axis=1, keepdims=True)
+    beta = np.where(total > 0.0, size / np.where(total > 0.0, total, 1.0), 1.0 / m)
+    beta = np.maximum(beta, FLOOR / m)
+    return beta / beta.sum(axis=1, keepdims=True)
+
+
 def _stepped(beta: np.ndarray, d: np.ndarray, alpha: np.ndarray, limit: np.ndarray, floor: float) -> np.ndarray:
     """beta + alpha d (B, m), a weight whose limit the step reaches put exactly on the floor."""
     out = beta + alpha[:, None] * d
@@ -107,6 +122,7 @@ def _active_direction(M, beta, x, S, floor):
     total) and its gain."""
     g, H, q = derivatives(M, beta, x, S)
     d = qp_direction(g, H, beta <= floor)
+    d = d / np.maximum(1.0, np.max(np.abs(d), axis=1, keepdims=True) / MAX_STEP)  # a trust region on the simplex
     gain = np.einsum("bm,bm->b", g, d)
     size = np.sqrt(np.maximum(q, 0.0))
     total = size.sum(axis=1, keepdims=True)
@@ -125,7 +141,7 @@ def derivatives(M: np.ndarray, beta: np.ndarray, x: np.ndarray, S: np.ndarray):
     """
     B, m = beta.shape
     y = np.einsum("bmDE,bE->bmD", M, x)
-    q = np.einsum("bmD,bD->bm", y, x)
+    q = np.maximum(np.einsum("bmD,bD->bm", y, x), 0.0)  # >= 0 (a shape's rounding-sized negative part)
     z = solve_symmetric(np.repeat(S, m, axis=0), y.reshape(B * m, -1)).reshape(y.shape)
     H = 2.0 * np.einsum("biD,bjD->bij", y, z) / (beta[:, :, None] ** 2 * beta[:, None, :] ** 2)
     diagonal = np.arange(m)

@@ -15,7 +15,18 @@ from __future__ import annotations
 import numpy as np
 
 from ellipgrasp._validate import require_bool, require_choice
-from ellipgrasp.choices import CONFOCAL_ROOTS, KERNELS, SPACES, WEIGHTS, Confocal, Kernel, Space, Weights
+from ellipgrasp.choices import (
+    CONFOCAL_ROOTS,
+    KERNELS,
+    PRESETS,
+    SPACES,
+    WEIGHTS,
+    Confocal,
+    Kernel,
+    Preset,
+    Space,
+    Weights,
+)
 from ellipgrasp.cones import EllipsoidCone, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods import _kernels
@@ -146,6 +157,29 @@ def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: Space, c
     return value, direction, possible
 
 
+#: Named option sets: the paper's model, and the model that agrees best with the exact circular cones
+#: (docs/accuracy.md: 98-99 % verdicts, no false positive, quality correlation 0.98-0.995 with the
+#: exact epsilon, at about 1 ms a grasp). No configuration within twice the paper model's time
+#: reached 98 % agreement, so there is no "fast" one.
+PRESETS_OPTIONS: dict[str, dict] = {
+    "paper": {"cone": "paper", "weights": "uniform", "scaling": False, "refine": False},
+    "accurate": {"cone": "single", "weights": "optimal", "scaling": True, "refine": True},
+}
+
+
+def _preset_options(preset, cone, weights, scaling, refine) -> tuple:
+    """(cone, weights, scaling, refine) of a preset; the options as given without one."""
+    if preset is None:
+        return cone, weights, scaling, refine
+    require_choice(preset, "preset", PRESETS)
+    if not (isinstance(cone, str) and cone == "paper") or weights != "uniform" or scaling is not False \
+            or refine is not False:
+        raise ValueError(f"preset {preset!r} sets cone, weights, scaling and refine; give either preset or those "
+                         f"options.")
+    chosen = PRESETS_OPTIONS[preset]
+    return chosen["cone"], chosen["weights"], chosen["scaling"], chosen["refine"]
+
+
 def _use_numba(kernel: str, confocal: Confocal) -> bool:
     """Whether the compiled kernels run: ``"auto"`` picks them wherever they apply (confocal "exact")."""
     if kernel == "numba" and confocal != "exact":
@@ -176,6 +210,7 @@ def evaluate_ellipsoid(
     weights: Weights = "uniform",
     scaling: bool = False,
     refine: bool = False,
+    preset: Preset | None = None,
 ) -> Evaluation:
     """Judge grasps by the paper's ellipsoidal method.
 
@@ -215,6 +250,10 @@ def evaluate_ellipsoid(
         of the exact epsilon that tracks it far better than d_min. A direction with h <= 0 proves
         the grasp is not force closure, so such grasps are rejected (never a new acceptance).
         Extras ``refined_quality`` and ``refined_direction`` (NaN where the ellipsoids reject).
+    preset : None (the options as given), ``"paper"`` (the paper's model: the defaults) or
+        ``"accurate"`` (``cone="single", weights="optimal", scaling=True, refine=True``: the
+        configuration closest to the exact circular cones, docs/accuracy.md); it sets cone,
+        weights, scaling and refine, which must then be left at their defaults.
 
     Returns
     -------
@@ -226,6 +265,7 @@ def evaluate_ellipsoid(
     require_choice(space, "space", SPACES)
     require_choice(confocal, "confocal", CONFOCAL_ROOTS)
     require_choice(kernel, "kernel", KERNELS)
+    cone, weights, scaling, refine = _preset_options(preset, cone, weights, scaling, refine)
     require_choice(weights, "weights", WEIGHTS)
     early_rejection = require_bool(early_rejection, "early_rejection")
     scaling = require_bool(scaling, "scaling")
@@ -236,7 +276,7 @@ def evaluate_ellipsoid(
     cone_option = cone.name if cone.name != "custom" else [list(t) for t in cone.ellipsoids]
     options = {"cone": cone_option, "space": space, "confocal": confocal, "early_rejection": early,
                "kernel": "numba" if use_numba else "numpy", "weights": weights, "scaling": bool(scaling),
-               "refine": bool(refine)}
+               "refine": bool(refine), "preset": preset}
 
     scalings = None
     original = grasp

@@ -21,8 +21,8 @@ BATCH = 2_000
 def warmup_paths() -> list[tuple[str, Callable[[], object]]]:
     """(name, call) for every compiled path: every value, verdict + d_min, verdict only, and the
     per-contact-term path of other cone models and wrench spaces; one grasp and a batch each; and
-    the exact and sound methods' compiled searches (a few grasps: their kernels do not depend on
-    the batch size)."""
+    the exact and sound methods' compiled searches and the options beyond the paper (a few grasps:
+    their kernels do not depend on the batch size)."""
     one, many = random_grasps(1, 4, seed=0), random_grasps(BATCH, 4, seed=1)
     paths: list[tuple[str, Callable[[], object]]] = []
     for size, grasps in (("one grasp", one), (f"{BATCH:,} grasps", many)):
@@ -34,7 +34,11 @@ def warmup_paths() -> list[tuple[str, Callable[[], object]]]:
                                                                      early_rejection=True))]
     few = many[:2]
     paths += [("exact method's direction search", partial(evaluate, few, "exact", samples=100, rounds=2)),
-              ("sound method's scaling searches", partial(evaluate, few, "sound"))]
+              ("sound method's scaling searches", partial(evaluate, few, "sound")),
+              ("optimal weights, scalings and refinement (preset 'accurate')",
+               partial(evaluate, few, preset="accurate")),
+              ("optimal weights, verdict + d_min", partial(evaluate, few, weights="optimal", early_rejection=True)),
+              ("refined quality", partial(evaluate, few, refine=True))]
     return paths
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from ellipgrasp.methods._kernels.linalg import back, cholesky, dot, forward
-from ellipgrasp.methods._weights import CONVERGED_GAIN, FLOOR, FULL_STEP_GAIN
+from ellipgrasp.methods._weights import CONVERGED_GAIN, FLOOR, FULL_STEP_GAIN, MAX_STEP
 
 #: One sum's work arrays: S, its factor L, v and x (D); the trial weights, the direction, a face's
 #: solution, the held and floored weights, g and q (m); y_i = M_i x and z_i = S^-1 y_i (m, D); the
@@ -84,7 +84,7 @@ def derivatives(Mi, t, beta, w):
             for b in range(D):
                 s += Mi[i, a, b] * w.x[b]
             w.Y[i, a] = s * scale
-        w.q[i] = dot(w.Y[i], w.x, D)
+        w.q[i] = max(dot(w.Y[i], w.x, D), 0.0)
         w.g[i] = w.q[i] / (beta[i] * beta[i])
         forward(w.L, w.Y[i], w.v, D)
         back(w.L, w.v, w.Z[i], D)
@@ -171,9 +171,13 @@ def _active_direction(Mi, t, beta, w, floor):
     derivatives(Mi, t, beta, w)
     for i in range(m):
         w.at[i] = beta[i] <= floor
-    gain = 0.0
+    gain, top = 0.0, 0.0
     ok = qp_direction(w, m)
     for i in range(m):
+        top = max(top, abs(w.d[i]))
+    shrink = max(1.0, top / MAX_STEP)
+    for i in range(m):
+        w.d[i] /= shrink
         gain += w.g[i] * w.d[i]
     if ok and gain > 0.0:
         return gain
@@ -198,14 +202,32 @@ def _step(beta, d, alpha, floor, out):
 
 
 @njit(cache=True, error_model="numpy")
+def start_weights(Mi, t, beta):
+    """The reference's ``start_weights`` for the shapes t_i^2 M_i, into beta (m,)."""
+    m, D = Mi.shape[0], Mi.shape[1]
+    total = 0.0
+    for i in range(m):
+        trace = 0.0
+        for a in range(D):
+            trace += Mi[i, a, a] * (t[i] * t[i])
+        beta[i] = np.sqrt(max(trace, 0.0))
+        total += beta[i]
+    norm = 0.0
+    for i in range(m):
+        beta[i] = max(beta[i] / total if total > 0.0 else 1.0 / m, FLOOR / m)
+        norm += beta[i]
+    for i in range(m):
+        beta[i] /= norm
+
+
+@njit(cache=True, error_model="numpy")
 def optimal_weights(Mi, t, c, iterations, beta, w):
     """The reference's ``optimal_weights`` for shapes t_i^2 M_i (Mi (m, D, D), t (m,)) and centre c
     (D,): the weights into beta (m,), S = sum_i t_i^2 M_i / beta_i into w.S; returns phi (NaN where
     the paper's weights already give a singular S)."""
     m, D = Mi.shape[0], Mi.shape[1]
     floor = FLOOR / m
-    for i in range(m):
-        beta[i] = 1.0 / m
+    start_weights(Mi, t, beta)
     phi = phi_of(Mi, t, beta, c, w.S, w.L, w.v, w.x)
     if not np.isfinite(phi):
         return phi
