@@ -90,7 +90,7 @@ def verify_accurate(grasps: int, chunk: int) -> None:
     for obj in workload_objects(bunny_object()):
         for sampler in SAMPLERS:
             for method, options, keys in ACCURATE:
-                start, worst, mismatches, above, done = time.perf_counter(), {}, 0, 0, 0
+                start, worst, mismatches, unfinite, above, done = time.perf_counter(), {}, 0, 0, 0, 0
                 for index, first in enumerate(range(0, grasps, chunk)):
                     g = sample(obj, sampler, 4, min(chunk, grasps - first), 2000 + index)
                     fast, slow = (evaluate(g, method, kernel=k, **options) for k in ("numba", "numpy"))
@@ -98,7 +98,7 @@ def verify_accurate(grasps: int, chunk: int) -> None:
                     for key in keys:
                         x, y = np.asarray(getattr(fast, key)), np.asarray(getattr(slow, key))
                         both = np.isfinite(y)
-                        mismatches += int(np.sum(np.isfinite(x) != both))
+                        unfinite += int(np.sum(np.isfinite(x) != both))
                         x, y = x[both & np.isfinite(x)], y[both & np.isfinite(x)]
                         scale = max(1.0, float(np.max(np.abs(y), initial=0.0)))
                         excess = np.abs(x - y) / np.maximum(np.abs(y), 1e-3 * scale)
@@ -107,8 +107,9 @@ def verify_accurate(grasps: int, chunk: int) -> None:
                     done += g.size
                 name = method + " " + " ".join(f"{k}={v}" for k, v in options.items())
                 print(f"{obj.name.split(' ')[0]} {sampler} {name}: {done} grasps, verdict mismatches {mismatches}, "
-                      f"worst relative {max(worst.values()):.1e} ({max(worst, key=worst.get)}), values above 1e-9: "
-                      f"{above}, {time.perf_counter() - start:.0f} s", flush=True)
+                      f"finite in one only {unfinite}, worst relative {max(worst.values()):.1e} "
+                      f"({max(worst, key=worst.get)}), values above 1e-9: {above}, {time.perf_counter() - start:.0f} s",
+                      flush=True)
 
 
 def main() -> None:

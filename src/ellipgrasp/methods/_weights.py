@@ -43,8 +43,9 @@ def optimal_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = NEWTON_
     beta; it is maximised by Newton's method on the simplex with each beta_i >= ``FLOOR / m`` (a
     weight at its floor stays there while its gradient is below the others'; flat contact
     ellipsoids often put the maximum there) from :func:`start_weights`: a checked step, halved
-    until phi rises, and a full step once the predicted gain is below ``FULL_STEP_GAIN`` phi. So
-    beta converges to rounding and any two implementations agree on it.
+    until phi rises, and a full step once the predicted gain is below ``FULL_STEP_GAIN`` phi. So phi
+    converges to rounding, and beta too except along weights in which phi is flat (there any two
+    implementations agree on beta to about 1e-8 only; docs/method.md#optimal-weights).
 
     Parameters
     ----------
