@@ -224,7 +224,7 @@ def start_weights(Mi, t, beta):
 def optimal_weights(Mi, t, c, iterations, beta, w):
     """The reference's ``optimal_weights`` for shapes t_i^2 M_i (Mi (m, D, D), t (m,)) and centre c
     (D,): the weights into beta (m,), S = sum_i t_i^2 M_i / beta_i into w.S; returns phi (NaN where
-    the paper's weights already give a singular S)."""
+    the start weights already give a singular S)."""
     m, D = Mi.shape[0], Mi.shape[1]
     floor = FLOOR / m
     start_weights(Mi, t, beta)
