@@ -19,6 +19,17 @@ PROPOSALS = 24
 FIRST_STEP = 0.2
 #: The SOCP's r (force units, relative to the largest max_force) above which a grasp is force closure.
 FC_TOLERANCE = 1e-6
+#: Start directions are ranked by h in steps of this share of the grasp's summed max force: values
+#: equal in exact arithmetic (symmetric directions of a symmetric grasp) tie and go by their index,
+#: instead of by rounding, which differs between the kernels and numpy.
+RANK_QUANTUM = 1e-12
+
+
+def lowest_first(h: np.ndarray, fmax: np.ndarray) -> np.ndarray:
+    """Indices (B, N) of h (B, N) from the lowest, by h rounded to :data:`RANK_QUANTUM` x the summed
+    max force fmax (B, m), ties by index."""
+    quantum = RANK_QUANTUM * fmax.sum(axis=1, keepdims=True)
+    return np.argsort(np.floor(h / quantum + 0.5), axis=1, kind="stable")
 
 
 def contact_data(grasp: Grasp, space: Space):
@@ -125,7 +136,7 @@ def search(data, norm, samples, starts, rounds, seed):
         args = (G[part], n[part], mu[part], fmax[part], fmin[part])
         U = np.broadcast_to(U0, (G[part].shape[0],) + U0.shape)
         h0 = support(*args, U, norm)  # (b, N)
-        pick = np.argsort(h0, axis=1, kind="stable")[:, :K]  # the K lowest, in an order the kernels share
+        pick = lowest_first(h0, fmax[part])[:, :K]  # the K lowest, in an order the kernels share
         all_h[part], all_u[part] = local_search(args, np.take_along_axis(U, pick[..., None], axis=1),
                                                 np.take_along_axis(h0, pick, axis=1), norm, rounds, FIRST_STEP, PROPOSALS,
                                                 seed)

@@ -24,6 +24,7 @@ from ellipgrasp.methods._support import (
     FC_TOLERANCE,
     contact_data,
     local_search,
+    lowest_first,
     sample_directions,
     support,
     support_data,
@@ -104,7 +105,7 @@ def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: Space = "wrench
         directions = np.concatenate([directions, np.broadcast_to(fixed, directions.shape[:1] + fixed.shape)], axis=1)
     h = support(*args, directions, "linf")  # type: ignore[call-arg]  # (B, J); args: support's 5 arrays
     K = min(int(starts), h.shape[1])
-    pick = np.argsort(h, axis=1, kind="stable")[:, :K]
+    pick = lowest_first(h, grasp.max_force.reshape(len(h), -1))[:, :K]
     u = np.take_along_axis(directions, pick[..., None], axis=1)
     values, found = local_search(args, u, np.take_along_axis(h, pick, axis=1), "linf", rounds, step, proposals, seed)
     return _best(grasp, values, found)

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from ellipgrasp.methods._kernels.driver import _readonly, over_grasps
-from ellipgrasp.methods._support import FIRST_STEP, PROPOSALS, sample_directions
+from ellipgrasp.methods._support import FIRST_STEP, PROPOSALS, RANK_QUANTUM, sample_directions
 
 #: Noise drawn per block of rounds (doubles): memory stays bounded for any rounds and starts.
 NOISE_BLOCK = 2_000_000
@@ -57,14 +57,15 @@ def _starts_range(b0, b1, Gt, gn, mu, fmax, fmin, U0T, l1, u, hu):
     h0, s, vv, vn = np.empty(N), np.empty(N), np.empty(N), np.empty(N)
     for b in range(b0, b1):
         support_values(Gt[b], gn[b], mu[b], fmax[b], fmin[b], U0T, l1, h0, s, vv, vn)
-        _lowest(h0, U0T, b, u, hu)
+        _lowest(h0, U0T, b, u, hu, RANK_QUANTUM * np.sum(fmax[b]))
     return 0
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _lowest(h0, T, b, u, hu):
-    """The K = u.shape[1] columns of T with the lowest h0 (stable order) into u[b] and hu[b]."""
-    order = np.argsort(h0, kind="mergesort")
+def _lowest(h0, T, b, u, hu, quantum):
+    """The K = u.shape[1] columns of T with the lowest h0 into u[b] and hu[b], ranked as the
+    reference's ``_support.lowest_first`` (h0 rounded to ``quantum``, ties by index)."""
+    order = np.argsort(np.floor(h0 / quantum + 0.5), kind="mergesort")
     for k in range(u.shape[1]):
         for i in range(T.shape[0]):
             u[b, k, i] = T[i, order[k]]
@@ -128,7 +129,7 @@ def _given_starts_range(b0, b1, Gt, gn, mu, fmax, fmin, given, fixedT, l1, u, hu
             for i in range(D):
                 T[i, j] = given[b, j, i]
         support_values(Gt[b], gn[b], mu[b], fmax[b], fmin[b], T, l1, h0, s, vv, vn)
-        _lowest(h0, T, b, u, hu)
+        _lowest(h0, T, b, u, hu, RANK_QUANTUM * np.sum(fmax[b]))
     return 0
 
 
