@@ -29,6 +29,10 @@ NEWTON_ITERATIONS = 50
 FULL_STEP_GAIN = 1e-9
 CONVERGED_GAIN = 1e-14
 FLOOR = 1e-4
+#: Newton iterations at most inside the scaling searches: the ellipsoid method's objective
+#: (``ellipsoid.best_scalings``) and the sound method's certificate objective.
+SEARCH_ITERATIONS = 40
+CERTIFICATE_ITERATIONS = 30
 #: Largest change of a weight in one step (the simplex has diameter 1; where phi is nearly linear in
 #: some weights, Newton's step along them is huge and the halving would land on rounding).
 MAX_STEP = 0.5

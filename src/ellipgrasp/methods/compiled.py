@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ellipgrasp.choices import Space
+from ellipgrasp.choices import Space, Weights
 from ellipgrasp.cones import EllipsoidCone, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods import _kernels
@@ -85,10 +85,10 @@ def compiled_arrays(grasp: Grasp, cone: EllipsoidCone, space: Space, combos: np.
 
 
 def _redo(res: np.ndarray, per: np.ndarray, flat: Grasp, cone: EllipsoidCone, space: Space, combos: np.ndarray,
-          early: bool, weights: str) -> None:
+          early: bool, weights: Weights) -> None:
     """The grasps with status 1 (the last row of res) recomputed by the numpy reference, in place."""
     redo = np.flatnonzero(res[-1] == 1.0)
-    ref_per = reference_arrays(flat[redo], cone, space, "exact", combos, weights)  # type: ignore[arg-type]
+    ref_per = reference_arrays(flat[redo], cone, space, "exact", combos, weights)
     ref = summarise(ref_per, flat.contact_count, early)
     for row, key in enumerate(FULL_ROWS[:2] if early else FULL_ROWS):
         res[row, redo] = ref[key]
@@ -116,8 +116,8 @@ def weighted_arrays(grasp: Grasp, cone: EllipsoidCone, space: Space, combos: np.
         part = slice(start, min(B, start + chunk))
         b = part.stop - part.start
         C, M = centers[part][:, np.arange(m), combos], shapes[part][:, np.arange(m), combos]  # (b, J, m, D(, D))
-        beta = compiled_weights(M.reshape(b * J, m, D, D), C.sum(axis=2).reshape(b * J, D))[0]
-        M = M / (m * beta.reshape(b, J, m))[..., None, None]
+        beta = compiled_weights(M, C.sum(axis=2))[0]  # (b, J, m)
+        M = M / (m * beta)[..., None, None]
         sub, sub_per, _ = _kernels.run(one, _kernels.SUMMARY if early else _kernels.FULL,
                                        centers=C.reshape(b * J, m, 1, D), shapes=M.reshape(b * J, m, 1, D, D))
         res[:, part] = _combined(sub.reshape(len(sub), b, J), early)

@@ -32,7 +32,7 @@ from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods import _kernels
 from ellipgrasp.methods._measures import eigen_terms
 from ellipgrasp.methods._scaling import search_scalings
-from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
+from ellipgrasp.methods._weights import SEARCH_ITERATIONS, optimal_weights, solve_symmetric
 from ellipgrasp.methods.compiled import PER_ROWS, compiled_arrays, count_deferred, kernel_inputs, weighted_arrays
 from ellipgrasp.methods.gws import CHUNK_ENTRIES, combinations, contact_terms, gws_ellipsoids, weighted_ellipsoids
 from ellipgrasp.methods.reference import reference_arrays, summarise
@@ -125,7 +125,7 @@ def _scalings_chunk(centers, shapes, combos, weights, rounds, lowest):
         c = np.einsum("bm,bjmD->bjD", t, C)
         Mt = M * (t * t)[:, None, :, None, None]
         if weights == "optimal":
-            return optimal_weights(Mt, c, iterations=40)[1].max(axis=1)
+            return optimal_weights(Mt, c, iterations=SEARCH_ITERATIONS)[1].max(axis=1)
         x = solve_symmetric(Mt.sum(axis=2), c)
         return (np.einsum("bjD,bjD->bj", c, x) / m).max(axis=1)
 
@@ -133,7 +133,7 @@ def _scalings_chunk(centers, shapes, combos, weights, rounds, lowest):
 
 
 def _refined(original: Grasp, model: Grasp, cone: EllipsoidCone, space: Space, combos: np.ndarray, weights: str,
-             force_closure: np.ndarray, kernel: str):
+             force_closure: np.ndarray, kernel: Kernel):
     """Quality on the true cones of ``original`` from the weakest directions of ``model``'s GWS
     ellipsoids (support_refine), for the grasps the ellipsoid verdict accepts.
 

@@ -110,7 +110,6 @@ def weighted_ellipsoids(centers: np.ndarray, shapes: np.ndarray, combos: np.ndar
             return c, optimal_weights(M, c)[2], 1.0
         from ellipgrasp.methods._kernels.scalings import compiled_weights
 
-        B, J, m, D = M.shape[:4]
-        return c, compiled_weights(M.reshape(B * J, m, D, D), c.reshape(B * J, D))[2].reshape(B, J, D, D), 1.0
+        return c, compiled_weights(M, c)[2], 1.0
     c, A_inv = combine(centers, shapes, combos)
     return c, A_inv, float(combos.shape[1])

@@ -60,7 +60,7 @@ from ellipgrasp.cones import inscribed_ellipsoid, resolve_cone
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._measures import signed_distance
 from ellipgrasp.methods._scaling import search_scalings
-from ellipgrasp.methods._weights import optimal_weights, solve_symmetric
+from ellipgrasp.methods._weights import CERTIFICATE_ITERATIONS, optimal_weights, solve_symmetric
 from ellipgrasp.methods.gws import contact_terms
 from ellipgrasp.result import Evaluation
 from ellipgrasp.units import unit_free
@@ -152,7 +152,7 @@ def _scalings(kind, c_i, M_i, R_i, lowest, skip, rounds, kernel):
     if kind == "certificate":
         def objective(t):
             centers, shapes = _scaled(t, c_i, M_i)
-            return optimal_weights(shapes, centers, iterations=30)[1]
+            return optimal_weights(shapes, centers, iterations=CERTIFICATE_ITERATIONS)[1]
     else:
         def objective(t):
             return _inner_value(t, c_i, M_i, R_i, kind)

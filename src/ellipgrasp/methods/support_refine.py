@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ellipgrasp.choices import Space
+from ellipgrasp.choices import Kernel, Space
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods._measures import eigen_terms, nearest_point
 from ellipgrasp.methods._support import (
@@ -72,7 +72,7 @@ def weakest_directions(A_inv: np.ndarray, c: np.ndarray, level: float) -> np.nda
 
 def refine_on_cones(grasp: Grasp, directions: np.ndarray, space: Space = "wrench", starts: int = STARTS,
                     rounds: int = ROUNDS, proposals: int = PROPOSALS, step: float = STEP, samples: int = SAMPLES,
-                    seed: int = 0, kernel: str = "auto"):
+                    seed: int = 0, kernel: Kernel = "auto"):
     """Lowest true-cone support value reachable from candidate directions.
 
     Parameters

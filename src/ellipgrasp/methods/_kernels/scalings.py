@@ -14,11 +14,12 @@ from ellipgrasp.methods._kernels.driver import over_grasps
 from ellipgrasp.methods._kernels.linalg import back, cholesky, dot, forward
 from ellipgrasp.methods._kernels.weights import optimal_weights, weight_scratch
 from ellipgrasp.methods._scaling import IMPROVE
+from ellipgrasp.methods._weights import CERTIFICATE_ITERATIONS, NEWTON_ITERATIONS, SEARCH_ITERATIONS
 
 #: Objective kinds: the sound method's three, the ellipsoid method's uniform and optimal weights.
 THRESHOLD, SQRT, CERTIFICATE, UNIFORM, OPTIMAL = 0, 1, 2, 3, 4
-#: The weight iterations of the certificate and of the ellipsoid objective (as the references call them).
-WEIGHT_ITERATIONS = {CERTIFICATE: 30, OPTIMAL: 40}
+#: The weight iterations of the certificate and of the ellipsoid objective (the references').
+WEIGHT_ITERATIONS = {CERTIFICATE: CERTIFICATE_ITERATIONS, OPTIMAL: SEARCH_ITERATIONS}
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -75,7 +76,8 @@ def _objective(kind, iterations, t, ci, Mi, Ri, combos, cj, Mj, Rj, c, S, R, L, 
         for i in range(m):
             cj[i] = ci[i, combos[j, i]]
             Mj[i] = Mi[i, combos[j, i]]
-            Rj[i] = Ri[i, combos[j, i]]
+            if kind == SQRT:
+                Rj[i] = Ri[i, combos[j, i]]
         value = _combination_value(kind, iterations, t, cj, Mj, Rj, c, S, R, L, y, x, beta, w)
         if not np.isfinite(value):
             return np.inf
@@ -95,17 +97,16 @@ def _weights_range(b0, b1, shapes, c, iterations, beta_out, phi_out, S_out):
     return 0
 
 
-def compiled_weights(shapes: np.ndarray, c: np.ndarray, iterations: int | None = None):
-    """``methods._weights.optimal_weights(shapes, c, iterations)`` compiled, for (B, m, D, D) shapes and
-    (B, D) centres: (B, m) beta, (B,) phi, (B, D, D) inverse shape."""
-    from ellipgrasp.methods._weights import NEWTON_ITERATIONS
-
-    B, m, D = shapes.shape[:3]
+def compiled_weights(shapes: np.ndarray, c: np.ndarray, iterations: int = NEWTON_ITERATIONS):
+    """``methods._weights.optimal_weights(shapes, c, iterations)`` compiled, for (..., m, D, D) shapes
+    and (..., D) centres: (..., m) beta, (...) phi, (..., D, D) inverse shape."""
+    lead, (m, D) = shapes.shape[:-3], shapes.shape[-3:-1]
+    B = int(np.prod(lead))
     beta, phi, S = np.empty((B, m)), np.empty(B), np.empty((B, D, D))
-    args = (np.ascontiguousarray(shapes, dtype=np.float64), np.ascontiguousarray(c, dtype=np.float64),
-            int(NEWTON_ITERATIONS if iterations is None else iterations), beta, phi, S)
+    args = (np.ascontiguousarray(shapes.reshape((B, m, D, D)), dtype=np.float64),
+            np.ascontiguousarray(c.reshape((B, D)), dtype=np.float64), int(iterations), beta, phi, S)
     over_grasps(_weights_range, B, args, grain=64)
-    return beta, phi, S
+    return beta.reshape(lead + (m,)), phi.reshape(lead), S.reshape(lead + (D, D))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -178,8 +179,8 @@ def _search_range(b0, b1, kind, iterations, ci, Mi, Ri, combos, lowest, skip, ro
     return 0
 
 
-#: The one-combination table of the sound method's inner ellipsoids, by contact count.
 def _single(m: int) -> np.ndarray:
+    """The one-combination table (1, m) of the sound method's inner ellipsoids."""
     return np.zeros((1, m), dtype=np.intp)
 
 
