@@ -108,7 +108,7 @@ def test_resolve_object_names_and_bad_names():
     for name in SHAPES:
         obj = resolve_object(name)
         assert obj.watertight and obj.units == "metres"
-    with pytest.raises(ValueError, match="mesh must be a mesh file, 'bunny' or one of"):
+    with pytest.raises(ValueError, match="mesh must be a mesh or URDF file, 'bunny' or one of"):
         resolve_object("no-such-shape")
 
 
@@ -250,5 +250,5 @@ def test_resolve_object_paths_and_names(tmp_path):
         resolve_object("part.stl")
     with pytest.raises(ValueError, match="which is a folder or not a regular file"):
         resolve_object(str(tmp_path))
-    with pytest.raises(ValueError, match="mesh must be a mesh file, 'bunny' or one of"):
+    with pytest.raises(ValueError, match="mesh must be a mesh or URDF file, 'bunny' or one of"):
         resolve_object("teapot")

@@ -95,7 +95,7 @@ def test_plan_cli_table_and_bad_mesh(tmp_path, capsys):
     assert main(["plan", str(bad)]) == 2
     assert "mesh must be a readable mesh file" in capsys.readouterr().err
     assert main(["plan", "teapot"]) == 2
-    assert "mesh must be a mesh file, 'bunny' or one of" in capsys.readouterr().err
+    assert "mesh must be a mesh or URDF file, 'bunny' or one of" in capsys.readouterr().err
 
 
 def test_hull_depth_of_points_in_a_box_is_the_distance_to_the_nearest_face():

@@ -1,12 +1,13 @@
 """Command line: ``ellipgrasp evaluate FILE``, ``demo``, ``reproduce``, ``accuracy``, ``plan MESH``,
-``show MESH``, ``bench``.
+``show MESH``, ``bench``, ``dataset SOURCES --out DIR``, ``warmup``.
 
 Only argument parsing and printing live here; everything is reachable from Python.
 
 Exit codes: 0 done; 2 bad input (arguments, files, meshes) or an output file that cannot be written,
 with one line ``ellipgrasp: error: ...`` on stderr; 1 when stdout is closed before all output is
 written (``ellipgrasp evaluate f.json | head -1``: the rest is dropped quietly, as the Python docs
-recommend for SIGPIPE); 130 on Ctrl-C. Any other exception is a bug and keeps its traceback.
+recommend for SIGPIPE); 3 when ``dataset`` wrote its data set but some objects failed (listed in
+its manifest; rerunning retries them); 130 on Ctrl-C. Any other exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 from ellipgrasp.choices import CONE_NAMES, CONFOCAL_ROOTS, METHOD_NAMES, NORMS, PRESETS, SHAPE_NAMES, SPACES, TESTS
 from ellipgrasp.cli import commands
+from ellipgrasp.cli.dataset import add_dataset_parser
 
 #: Most pyramid sides accepted (a 64-sided pyramid is within 0.12 % of its circular cone; the
 #: L-infinity hull of m contacts has (sides + 1)^m points).
@@ -125,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="small batches (seconds, not minutes)")
     bench.add_argument("--seed", type=_SEED, default=0)
     bench.set_defaults(run=commands.bench_command)
+    add_dataset_parser(sub, integer, positive_number, _SEED)
     warm = sub.add_parser("warmup", help="compile every kernel once, ahead of time (cached for later runs)")
     warm.set_defaults(run=commands.warmup_command)
     return parser
@@ -147,7 +149,7 @@ def _evaluate_parser(ev: argparse.ArgumentParser) -> None:
 
 
 def _plan_parser(plan: argparse.ArgumentParser) -> None:
-    plan.add_argument("mesh", help="mesh file (OBJ, STL, PLY, GLB, ...), 'bunny', or a built-in shape: "
+    plan.add_argument("mesh", help="mesh file (OBJ, STL, PLY, GLB, ...) or URDF, 'bunny', or a built-in shape: "
                                    + ", ".join(SHAPE_NAMES))
     plan.add_argument("--gripper", choices=("fingertips", "parallel"), default="fingertips",
                       help="fingertips (point contacts, the default) or a parallel jaw with soft pads")

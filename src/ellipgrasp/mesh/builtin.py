@@ -9,6 +9,7 @@ import trimesh
 
 from ellipgrasp.mesh.loading import load_mesh
 from ellipgrasp.mesh.objects import MeshObject, mesh_object
+from ellipgrasp.mesh.urdf import load_urdf
 
 
 def bunny_path() -> str:
@@ -47,18 +48,24 @@ SHAPES = {
 }
 
 
+def load_object(path: str | os.PathLike) -> MeshObject:
+    """A mesh file (:func:`load_mesh`) or, for a ``.urdf`` file, the object it describes (:func:`load_urdf`)."""
+    path = os.fspath(path)
+    return load_urdf(path) if path.lower().endswith(".urdf") else load_mesh(path)
+
+
 def resolve_object(spec: str) -> MeshObject:
-    """A mesh file path, ``"bunny"`` (the paper extra's Stanford bunny) or a built-in shape name
+    """A mesh or URDF file path, ``"bunny"`` (the paper extra's Stanford bunny) or a built-in shape name
     (:data:`SHAPES`); a file of that name comes first, a folder or a missing path with an extension
     is :func:`load_mesh`'s error."""
     spec = os.fspath(spec)
     if os.path.isfile(spec):
-        return load_mesh(spec)
+        return load_object(spec)
     if spec == "bunny":
         return bunny_object()
     if spec in SHAPES:
         return mesh_object(SHAPES[spec](), f"{spec} (trimesh.creation)")
-    if os.path.exists(spec) or os.path.splitext(spec)[1] or os.sep in spec:  # a path: load_mesh says what is wrong
-        return load_mesh(spec)
-    raise ValueError(f"mesh must be a mesh file, 'bunny' or one of {', '.join(SHAPES)}; got {spec!r}, "
+    if os.path.exists(spec) or os.path.splitext(spec)[1] or os.sep in spec:  # a path: the loader says what is wrong
+        return load_object(spec)
+    raise ValueError(f"mesh must be a mesh or URDF file, 'bunny' or one of {', '.join(SHAPES)}; got {spec!r}, "
                      "which is none of them.")

@@ -127,6 +127,20 @@ def _first_line(error: BaseException, limit: int = 160) -> str:
     return text if len(text) <= limit else text[:limit] + "..."
 
 
+def read_mesh_file(path: str | os.PathLike) -> trimesh.Trimesh:
+    """The checked mesh of a file (OBJ, STL, PLY, GLB, glTF, OFF), merged into one and processed
+    (duplicate vertices merged); ValueError naming the path for every failure :func:`load_mesh` lists."""
+    path = os.fspath(path)
+    kind = _file_format(path)
+    loaded = _read_mesh(path, kind)
+    check_geometry(loaded, repr(path))  # before processing, which drops NaN vertices silently
+    try:
+        loaded.process()  # what trimesh.load does by default: merge duplicate vertices
+    except MemoryError:
+        raise ValueError(f"mesh {path!r} is too large to check in memory.") from None
+    return loaded
+
+
 def load_mesh(path: str | os.PathLike) -> MeshObject:
     """Load a mesh file (OBJ, STL, PLY, GLB, glTF, OFF), merged into one mesh.
 
@@ -135,11 +149,8 @@ def load_mesh(path: str | os.PathLike) -> MeshObject:
     NaN or infinite vertices, and the meshes :func:`mesh_object` refuses; never trimesh's own errors.
     """
     path = os.fspath(path)
-    kind = _file_format(path)
-    loaded = _read_mesh(path, kind)
-    check_geometry(loaded, repr(path))  # before processing, which drops NaN vertices silently
+    loaded = read_mesh_file(path)
     try:
-        loaded.process()  # what trimesh.load does by default: merge duplicate vertices
         return mesh_object(loaded, os.path.basename(path))
     except MemoryError:
         raise ValueError(f"mesh {path!r} is too large to check in memory.") from None
