@@ -9,8 +9,9 @@ from ellipgrasp.grasp import Grasp
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure, evaluate_ellipsoid, gws_ellipsoids
 from ellipgrasp.methods.exact import evaluate_exact
 from ellipgrasp.methods.polyhedral import evaluate_polyhedral, polyhedral_epsilon, polyhedral_force_closure
+from ellipgrasp.methods.resistance import resistance
 from ellipgrasp.methods.sound import evaluate_sound
-from ellipgrasp.result import Evaluation
+from ellipgrasp.result import Evaluation, Resistance
 
 __version__ = "0.1.0"
 
@@ -30,4 +31,6 @@ __all__ = [
     "method_options",
     "polyhedral_epsilon",
     "polyhedral_force_closure",
+    "resistance",
+    "Resistance",
 ]

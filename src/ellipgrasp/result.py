@@ -63,3 +63,35 @@ class Evaluation:
             if isinstance(value, np.ndarray) and value.shape == batch:
                 out[key] = value.tolist()
         return out
+
+
+@dataclass(frozen=True)
+class Resistance:
+    """How large a disturbance of each direction a batch of grasps resists, by one method.
+
+    Attributes
+    ----------
+    resistance : (..., N) float
+        The largest t with -t u in the method's grasp wrench space (wrench units), u the unit
+        direction of each disturbance; 0 where the origin is not in it or u leaves a flat one.
+    margin : (..., N) float
+        resistance / |disturbance|: >= 1 where the grasp holds the disturbance as given.
+    directions : (..., N, D) float
+        The unit directions u.
+    method, options : the method and the options it ran with.
+    extras : mapping of str to arrays
+        The exact method's ``contact_forces`` (..., N, m, 3) and, with soft contacts,
+        ``torsion_moments`` (..., N, m): contact forces that apply -t u (NaN where none was found).
+    """
+
+    resistance: np.ndarray
+    margin: np.ndarray
+    directions: np.ndarray
+    method: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+    extras: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def holds(self) -> np.ndarray:
+        """(..., N) bool: whether each grasp holds each disturbance as given (margin >= 1)."""
+        return self.margin >= 1.0

@@ -18,8 +18,57 @@ from ellipgrasp.io import grasps_document, read_grasp_items, read_grasps
 from ellipgrasp.studies.tables import text_table
 
 
+def _task_wrench(text: str) -> tuple[list[float], list[float]]:
+    """``"fx,fy,fz,tx,ty,tz"`` (N and N m) -> (force, torque); ValueError naming --resist otherwise."""
+    try:
+        values = [float(word) for word in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 6 or not all(np.isfinite(values)) or not any(values):
+        raise ValueError(f"--resist must be six numbers 'fx,fy,fz,tx,ty,tz' (N and N m, not all zero); got {text!r}.")
+    return values[:3], values[3:]
+
+
+def _resist_command(args: argparse.Namespace, grasps: list) -> int:
+    """``evaluate FILE --resist W``: whether, and with which margin, each grasp holds the task wrench."""
+    from ellipgrasp.methods.resistance import RESISTANCE_METHODS, resistance
+
+    if args.method not in RESISTANCE_METHODS:
+        raise ValueError(f"--resist takes --method {', '.join(RESISTANCE_METHODS)}; got {args.method!r}.")
+    force, torque = _task_wrench(args.resist)
+    takes = {"ellipsoid": ("cone",), "exact": ("norm",), "polyhedral": ("sides", "norm")}[args.method]
+    given = {"cone": args.cone, "sides": args.sides, "norm": args.norm, "refine": args.refine or None,
+             "preset": args.preset, "confocal": args.confocal, "test": args.test}
+    for key, value in given.items():
+        if value is not None and key not in takes:
+            raise ValueError(f"--{key} is not an option of --resist with --method {args.method} (it takes "
+                             f"{', '.join('--' + k for k in takes)}).")
+    options = {key: given[key] for key in takes if given[key] is not None}
+    rows, out = [], []
+    for name, grasp in grasps:
+        if grasp.dim != 3:
+            raise ValueError(f"{os.path.basename(args.file)}: {name}: --resist needs spatial grasps.")
+        try:
+            res = resistance(grasp, method=args.method, force=force, torque=torque, **options)
+        except (ValueError, TypeError) as error:
+            raise ValueError(f"{os.path.basename(args.file)}: {name}: {error}") from None
+        for index in np.ndindex(grasp.batch_shape):
+            label = name + (f"[{','.join(map(str, index))}]" if index else "")
+            margin, value = float(res.margin[index][0]), float(res.resistance[index][0])
+            rows.append([label, grasp.contact_count, margin >= 1.0, margin, value])
+            out.append({"name": label, "holds": margin >= 1.0, "margin": margin, "resistance": value})
+    if args.format == "json":
+        print(json.dumps({"method": args.method, "force": force, "torque": torque, "grasps": out}, indent=2))
+        return 0
+    print(f"task wrench: force {force} N, torque {torque} N m; method: {args.method}")
+    print(text_table(["grasp", "contacts", "holds", "margin", "resistance"], rows))
+    return 0
+
+
 def evaluate_command(args: argparse.Namespace) -> int:
     grasps = read_grasps(args.file)
+    if args.resist is not None:
+        return _resist_command(args, grasps)
     given = {"cone": args.cone, "confocal": args.confocal, "refine": args.refine or None, "preset": args.preset,
              "sides": args.sides, "norm": args.norm, "test": args.test}
     takes = {"ellipsoid": ("cone", "confocal", "refine", "preset"), "exact": ("norm",), "sound": (),

@@ -145,6 +145,9 @@ def _evaluate_parser(ev: argparse.ArgumentParser) -> None:
     ev.add_argument("--sides", type=_SIDES, help=f"pyramid sides, 3 to {MAX_SIDES} (polyhedral; default 6)")
     ev.add_argument("--norm", choices=NORMS, help="GWS kind (polyhedral, exact; default linf)")
     ev.add_argument("--test", choices=TESTS, help="force-closure test (polyhedral; default hull)")
+    ev.add_argument("--resist", metavar="FX,FY,FZ,TX,TY,TZ",
+                    help="whether each grasp holds this task wrench (N and N m, e.g. the object's weight "
+                         "'0,0,-9.81,0,0,0'), and its margin; --method exact, ellipsoid or polyhedral")
     ev.set_defaults(run=commands.evaluate_command)
 
 

@@ -91,4 +91,28 @@ def l1_signed_distance(groups: list[np.ndarray]) -> float:
     return -distance * scale if distance > LP_TOLERANCE else 0.0
 
 
-__all__ = ["l1_signed_distance", "lp_force_closure"]
+def lp_ray_length(groups: list[np.ndarray], direction: np.ndarray) -> float:
+    """The largest t >= 0 with ``t direction`` in the Minkowski sum of conv(group) over ``groups``
+    (one LP: ``sum lambda_q v_q = t direction``, each group's lambda >= 0 summing to 1); 0 where even
+    t = 0 is not in it (the origin outside) or only t = 0 is (a direction that leaves a flat sum).
+
+    Parameters
+    ----------
+    groups : list of (V_i, D) float arrays. direction : (D,) float.
+    """
+    D = groups[0].shape[1]
+    rows, ones, scale = _membership(groups)
+    n = rows.shape[1]
+    column = np.zeros((rows.shape[0], 1))
+    column[:D, 0] = -np.asarray(direction, dtype=np.float64) / scale  # V^T lambda / scale - t d / scale = 0
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0
+    result = linprog(cost, A_eq=sparse.hstack([rows, sparse.csr_matrix(column)]).tocsc(),
+                     b_eq=np.concatenate([np.zeros(D), ones]), bounds=[(0, None)] * (n + 1), method="highs")
+    if result.status != 0:
+        return 0.0
+    t = float(result.x[-1])
+    return t if t > LP_TOLERANCE * scale else 0.0
+
+
+__all__ = ["l1_signed_distance", "lp_force_closure", "lp_ray_length"]

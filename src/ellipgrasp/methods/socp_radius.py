@@ -19,16 +19,20 @@ from ellipgrasp.methods._support import contact_data
 from ellipgrasp.units import to_unit_free
 
 
-def _radius_rows(G, n, tangents, mu, fmax, fmin, norm):
+def _radius_rows(G, n, tangents, mu, fmax, fmin, norm, directions=None, cap=None):
     """The cross-polytope radius problem of one grasp as sparse rows (dicts variable -> coefficient).
 
-    Variable 0 is r; then, per signed axis direction, the contact-frame force components (and, for
-    L1, the convex weights lambda). Returns (nvar, eq rows, eq rhs, nn rows, nn rhs, cone rows)
-    for ``row . x = rhs`` (eq), ``row . x <= rhs`` (nn) and, per contact and direction, the list
-    of rows ``[mu f_n, f_t...]`` (negated) that must lie in the second-order cone.
+    Variable 0 is r; then, per direction p (``directions`` (L, D); default the 2 D signed axes),
+    the contact-frame force components (and, for L1, the convex weights lambda), with
+    ``sum_i W_i f_i = r p``. Returns (nvar, eq rows, eq rhs, nn rows, nn rhs, cone rows) for
+    ``row . x = rhs`` (eq), ``row . x <= rhs`` (nn) and, per contact and direction, the list of
+    rows ``[mu f_n, f_t...]`` (negated) that must lie in the second-order cone; r <= ``cap``
+    (default 10 x the largest max force).
     """
     m, D, d = G.shape
-    L = 2 * D
+    if directions is None:
+        directions = np.concatenate([np.eye(D), -np.eye(D)])
+    L = len(directions)
     # contact-frame force components (t..., n) -> world force: columns of the frame
     frames = np.concatenate([tangents, n[:, None, :]], axis=1)  # (m, d, d): rows t1, (t2), n
     W = np.einsum("mDd,mkd->mDk", G, frames)  # (m, D, d): wrench of each frame component
@@ -36,16 +40,15 @@ def _radius_rows(G, n, tangents, mu, fmax, fmin, norm):
     use_lambda = norm == "l1"
     per = nf + (m if use_lambda else 0)
     nvar = 1 + L * per
-    cap = 10.0 * float(np.max(fmax))
+    cap = 10.0 * float(np.max(fmax)) if cap is None else cap
     rows_eq, rows_nn, rows_soc = [], [], []
     b_eq, b_nn = [], []
     for l in range(L):
-        p = np.zeros(D)
-        p[l % D] = 1.0 if l < D else -1.0
+        p = directions[l]
         base = 1 + l * per
         # sum_i W_i f_i - r p = 0
         for r_ in range(D):
-            row = {0: -p[r_]}
+            row = {0: -p[r_]} if p[r_] != 0.0 else {}
             for i in range(m):
                 for k in range(d):
                     if W[i, r_, k] != 0.0:
@@ -94,10 +97,12 @@ def _sparse(rows, nvar):
     return sparse.csr_matrix((vals, cols, indptr), shape=(len(rows), nvar)).tocsc()
 
 
-def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
-    """Largest r (clipped at 10 x max force) with +-r e_k in the exact GWS of one grasp, by Clarabel;
-    0 where the problem is infeasible (the origin is not in the GWS), None where undecided."""
-    nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc = _radius_rows(G, n, tangents, mu, fmax, fmin, norm)
+def _socp_radius(G, n, tangents, mu, fmax, fmin, norm, directions=None, cap=None, forces=False):
+    """Largest r (clipped at ``cap``, 10 x max force by default) with r p in the exact GWS of one
+    grasp for every p of ``directions`` (default +-e_k), by Clarabel; 0 where the problem is
+    infeasible (not even r = 0: the origin is not in the GWS), None where undecided. With
+    ``forces``: (r, x), x the solution's variables (None unless solved)."""
+    nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc = _radius_rows(G, n, tangents, mu, fmax, fmin, norm, directions, cap)
     d = G.shape[2]
     rows = rows_eq + rows_nn + [row for soc in rows_soc for row in soc]
     b = np.array(b_eq + b_nn + [0.0] * sum(len(s) for s in rows_soc))
@@ -106,17 +111,15 @@ def _socp_radius(G, n, tangents, mu, fmax, fmin, norm):
     cones = [clarabel.ZeroConeT(len(rows_eq)), clarabel.NonnegativeConeT(len(rows_nn))]
     cones += [clarabel.SecondOrderConeT(d)] * len(rows_soc)
     outcome, x = clarabel_solve(sparse.csc_matrix((nvar, nvar)), q, _sparse(rows, nvar), b, cones)
-    if outcome == "solved":
-        return max(0.0, float(x[0]))
-    if outcome == "infeasible":  # no +-r e_k pair at all: the origin is not in the GWS
-        return 0.0
-    return None
+    r = max(0.0, float(x[0])) if outcome == "solved" else (0.0 if outcome == "infeasible" else None)
+    # infeasible: not even r = 0 (the origin is not in the GWS)
+    return (r, x if outcome == "solved" else None) if forces else r
 
 
-def _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, sides=32):
+def _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, sides=32, directions=None, cap=None):
     """The same radius for the inscribed pyramid with ``sides`` facets (an LP, HiGHS): its GWS lies
     in the exact one, so the value is a certified lower bound of the exact r (0 if infeasible)."""
-    nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc = _radius_rows(G, n, tangents, mu, fmax, fmin, norm)
+    nvar, rows_eq, b_eq, rows_nn, b_nn, rows_soc = _radius_rows(G, n, tangents, mu, fmax, fmin, norm, directions, cap)
     d = G.shape[2]
     if d == 3:  # a polygon of ``sides`` facets about the tangential disc
         angles = 2.0 * np.pi * (np.arange(sides) + 0.5) / sides
@@ -161,3 +164,15 @@ def radii(data, norm):
         r = _socp_radius(G, n, tangents, mu, fmax, fmin, norm)
         radii.append(_pyramid_radius(G, n, tangents, mu, fmax, fmin, norm) if r is None else r)
     return np.array(radii, dtype=np.float64)
+
+
+def ray_length(G, n, tangents, mu, fmax, fmin, norm, direction, cap):
+    """The largest t <= ``cap`` with ``t direction`` (D,) in the exact GWS of one grasp (0 where the
+    origin is not in it), and the solution's contact-frame variables (None unless the SOCP solved
+    it): the SOCP of :func:`_radius_rows` with one direction; undecided, the inscribed pyramid's
+    certified lower bound."""
+    p = np.asarray(direction, dtype=np.float64)[None, :]
+    r, x = _socp_radius(G, n, tangents, mu, fmax, fmin, norm, p, cap, forces=True)
+    if r is None:
+        return _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, 32, p, cap), None
+    return r, x
