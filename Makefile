@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[test,paper,rays,dataset]"
+	$(BIN)/python -m pip install -q -e ".[test,paper,rays,dataset,physics]"
 	$(BIN)/ellipgrasp warmup
 	touch $@
 

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from ellipgrasp.choices import CONE_NAMES, CONFOCAL_ROOTS, METHOD_NAMES, NORMS, PRESETS, SHAPE_NAMES, SPACES, TESTS
 from ellipgrasp.cli import commands
 from ellipgrasp.cli.dataset import add_dataset_parser
+from ellipgrasp.cli.simulate import add_simulate_parser
 
 #: Most pyramid sides accepted (a 64-sided pyramid is within 0.12 % of its circular cone; the
 #: L-infinity hull of m contacts has (sides + 1)^m points).
@@ -127,6 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=_SEED, default=0)
     bench.set_defaults(run=commands.bench_command)
     add_dataset_parser(sub, integer, positive_number, _SEED)
+    add_simulate_parser(sub, positive_number)
     warm = sub.add_parser("warmup", help="compile every kernel once, ahead of time (cached for later runs)")
     warm.set_defaults(run=commands.warmup_command)
     return parser

@@ -4,6 +4,7 @@ the convex hull, k-d trees of the points and of their unit normal wrenches, and 
 from __future__ import annotations
 
 import numpy as np
+import trimesh
 from scipy.spatial import cKDTree
 
 from ellipgrasp.mesh.objects import MeshObject
@@ -66,3 +67,25 @@ def antipodal_partners(cloud: SurfaceCloud, friction: float, trials: int, rng: n
     pairs = rng.integers(0, len(cloud), size=(int(trials), 2))
     p, n = cloud.points[pairs], cloud.normals[pairs]
     return pairs[in_both_cones(p[:, 0], n[:, 0], p[:, 1], n[:, 1], friction)]
+
+
+def surface_normals(obj: MeshObject, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh's own inward normals (N, 3) at contact points (N, 3) and their distance to the mesh.
+
+    Each point takes the face nearest to it (trimesh's point-triangle distance); among faces within
+    1e-9 of the extent of that distance (an edge or a vertex), the one whose inward normal is closest
+    to the given ``normals`` (N, 3). A grasp's normals may differ from its mesh's faces (a planner's
+    smoothed cloud normals); a simulation touches the faces.
+    """
+    mesh = obj.mesh
+    triangles = np.asarray(mesh.triangles)
+    inward = -np.asarray(mesh.face_normals)
+    scale = float(np.max(mesh.extents))
+    found, distances = np.empty((len(points), 3)), np.empty(len(points))
+    for k, (p, n) in enumerate(zip(np.asarray(points, dtype=float), np.asarray(normals, dtype=float))):
+        closest = trimesh.triangles.closest_point(triangles, np.broadcast_to(p, (len(triangles), 3)))
+        distance = np.linalg.norm(closest - p, axis=1)
+        near = np.flatnonzero(distance <= distance.min() + 1e-9 * scale)
+        best = near[np.argmax(inward[near] @ n)]
+        found[k], distances[k] = inward[best], distance[best]
+    return found, distances

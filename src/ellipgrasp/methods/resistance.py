@@ -28,7 +28,7 @@ from ellipgrasp.methods._support import FC_TOLERANCE, contact_data
 from ellipgrasp.methods.gws import combinations, contact_terms, weighted_ellipsoids
 from ellipgrasp.methods.polyhedral import checked_sides, wrench_vertices
 from ellipgrasp.methods.polyhedral_lp import lp_ray_length
-from ellipgrasp.methods.socp_radius import ray_length
+from ellipgrasp.methods.socp_radius import margin_forces, ray_length
 from ellipgrasp.result import Resistance
 from ellipgrasp.units import to_unit_free
 from ellipgrasp.wrench import wrench_dimension
@@ -197,3 +197,46 @@ def resistance(grasp: Grasp, wrenches: Any = None, method: str = "exact", *, for
         options.update(sides=6 if sides is None else sides, norm=norm)
     values = values.reshape(grasp.batch_shape + (U.shape[1],)) * F[..., None]
     return Resistance(values, values / magnitude, directions, method, options, extras)
+
+
+def holding_forces(grasp: Grasp, wrenches: Any = None, *, force: Any = None, torque: Any = None,
+                   space: Space = "wrench") -> dict[str, np.ndarray]:
+    """Contact forces of the exact model that hold each disturbance with the largest friction margin.
+
+    For a disturbance w (arguments as for :func:`resistance`) the contacts must apply -w: the forces
+    maximise delta with every contact ``|f_t| <= mu f_n - delta`` (soft contacts: in circular-cone
+    coordinates) within its force bounds (one cone program each). delta >= 0 exactly when the grasp
+    holds w; below 0 the forces are the least-violating ones (what an ideal hand would command).
+
+    Returns a dict: ``margin`` (..., N) delta [N] (NaN where the bounds alone cannot apply -w),
+    ``contact_forces`` (..., N, m, 3) [N], ``normal_forces`` (..., N, m) [N] and, with soft contacts,
+    ``torsion_moments`` (..., N, m) [N m].
+    """
+    w = task_wrenches(grasp, wrenches, force, torque, space)
+    unit_grasp, F = to_unit_free(grasp)
+    flat, W = unit_grasp.reshape(-1), (w / F[..., None, None]).reshape((-1,) + w.shape[-2:])
+    G, n, tangents, mu, fmax, fmin = contact_data(flat, space)
+    B, N = W.shape[:2]
+    m, d = G.shape[1], G.shape[3]
+    frames = np.concatenate([tangents, n[:, :, None, :]], axis=2)
+
+    def one(item):
+        b, k = item
+        return margin_forces(G[b], n[b], tangents[b], mu[b], fmax[b], fmin[b], -W[b, k])
+
+    results = map_grasps(one, [(b, k) for b in range(B) for k in range(N)])
+    margin = np.full((B, N), np.nan)
+    forces = np.full((B, N, m, d), np.nan)
+    for index, (delta, x) in enumerate(results):
+        if delta is not None:
+            margin[index // N, index % N] = delta
+            forces[index // N, index % N] = np.einsum("mk,mkd->md", x, frames[index // N])
+    scale = F.reshape(-1, 1, 1, 1)
+    out = {"margin": (margin * F.reshape(-1, 1)).reshape(w.shape[:-1]),
+           "contact_forces": (forces[..., :3] * scale).reshape(w.shape[:-1] + (m, 3)),
+           "normal_forces": (np.einsum("bnmd,bmd->bnm", forces, n) * F.reshape(-1, 1, 1)).reshape(w.shape[:-1] + (m,))}
+    if d == 4:
+        physical = grasp.reshape(-1)
+        moments = forces[..., 3] * scale[..., 0] * (physical.torsion / physical.friction)[:, None, :]
+        out["torsion_moments"] = moments.reshape(w.shape[:-1] + (m,))
+    return out

@@ -176,3 +176,33 @@ def ray_length(G, n, tangents, mu, fmax, fmin, norm, direction, cap):
     if r is None:
         return _pyramid_radius(G, n, tangents, mu, fmax, fmin, norm, 32, p, cap), None
     return r, x
+
+
+def margin_forces(G, n, tangents, mu, fmax, fmin, wrench):
+    """Contact forces of one grasp that apply ``wrench`` (D,) with the largest friction margin: the
+    largest delta (capped at max(mu fmax)) with ``sum_i W_i x_i = wrench``, ``|x_t,i| <= mu_i x_n,i -
+    delta`` and ``fmin_i <= x_n,i <= fmax_i`` (Clarabel). Returns (delta, x (m, d) in contact-frame
+    components t..., n), or (None, None) where no forces apply it (or the solver is undecided)."""
+    m, D, d = G.shape
+    frames = np.concatenate([tangents, n[:, None, :]], axis=1)  # (m, d, d): rows t1, (t2), n
+    W = np.einsum("mDd,mkd->mDk", G, frames)
+    nvar = 1 + m * d
+    rows_eq = [{1 + i * d + k: W[i, r, k] for i in range(m) for k in range(d) if W[i, r, k] != 0.0} for r in range(D)]
+    rows_nn, b_nn = [{0: 1.0}], [float(np.max(mu * fmax))]
+    for i in range(m):
+        fn = 1 + i * d + d - 1
+        rows_nn += [{fn: 1.0}, {fn: -1.0}]
+        b_nn += [float(fmax[i]), -float(fmin[i])]
+    rows_soc = []
+    for i in range(m):  # (mu x_n - delta, x_t) in the second-order cone: s = b - A x
+        rows_soc.append({1 + i * d + d - 1: -mu[i], 0: 1.0})
+        rows_soc += [{1 + i * d + k: -1.0} for k in range(d - 1)]
+    b = np.concatenate([np.asarray(wrench, dtype=np.float64), b_nn, np.zeros(len(rows_soc))])
+    cones = [clarabel.ZeroConeT(D), clarabel.NonnegativeConeT(len(rows_nn))] + [clarabel.SecondOrderConeT(d)] * m
+    q = np.zeros(nvar)
+    q[0] = -1.0
+    outcome, x = clarabel_solve(sparse.csc_matrix((nvar, nvar)), q, _sparse(rows_eq + rows_nn + rows_soc, nvar), b,
+                                cones)
+    if outcome != "solved":
+        return None, None
+    return float(x[0]), x[1:].reshape(m, d)

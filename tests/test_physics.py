@@ -1,0 +1,109 @@
+"""The MuJoCo check: simulated resistance against the exact prediction on a box and a sphere (the
+ideal controller), an antipodal pair that fails its axis torque with hard contacts and holds it
+with soft ones, the preload controller against the exact resistance of its squeeze, the scene's
+checks and the command line."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+import ellipgrasp as eg  # noqa: E402
+from ellipgrasp.cli import main  # noqa: E402
+from ellipgrasp.mesh import resolve_object  # noqa: E402
+from ellipgrasp.physics import AXES, build_scene, simulate_directions  # noqa: E402
+
+#: The issue's agreement: within 3 % of the prediction.
+AGREEMENT = 0.03
+
+
+@pytest.fixture(scope="module")
+def box():
+    return resolve_object("box")
+
+
+def _pair(obj, contact):
+    """Two fingers on the box's x faces, 1 cm above the centre."""
+    points = np.array([[-0.03, 0.0, 0.01], [0.03, 0.0, 0.01]])
+    normals = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    return eg.Grasp(points, normals, 0.5, 5.0, torque_scale=obj.torque_scale, center=obj.center, contact=contact,
+                    torsion=0.005 if contact == "soft" else None)
+
+
+def test_antipodal_pair_fails_its_axis_torque_with_hard_contacts_and_holds_it_with_soft_ones(box):
+    axis_torque = AXES[[3, 9]]  # +tx, -tx
+    hard = simulate_directions(build_scene(box, _pair(box, "hard")), axis_torque)
+    np.testing.assert_array_equal(hard.predicted, 0.0)
+    assert np.all(hard.zero_failed) and np.all(hard.simulated == 0.0)
+    soft = simulate_directions(build_scene(box, _pair(box, "soft")), axis_torque)
+    np.testing.assert_allclose(soft.predicted, 2 * 0.005 * 5.0 * box.torque_scale, rtol=1e-6)  # 2 mu_tau fmax gamma
+    assert np.all(np.abs(soft.ratio - 1) <= AGREEMENT)
+
+
+def test_force_closure_grasp_of_the_box_matches_the_prediction_in_every_axis(box):
+    result = simulate_directions(build_scene(box, _pair(box, "soft")))
+    assert np.all(result.predicted > 0)
+    assert np.all(np.abs(result.ratio - 1) <= AGREEMENT), result.ratio
+
+
+def test_tetrahedral_grasp_of_a_sphere_matches_the_prediction():
+    sphere = resolve_object("icosphere")
+    mesh = sphere.mesh
+    directions = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3)
+    faces = [int(np.argmax(mesh.face_normals @ d)) for d in directions]  # the faces facing the tetrahedron's corners
+    grasp = eg.Grasp(mesh.triangles_center[faces], -mesh.face_normals[faces], 0.5, 5.0,
+                     torque_scale=sphere.torque_scale, center=sphere.center)
+    result = simulate_directions(build_scene(sphere, grasp), AXES[[0, 1, 5, 6, 10]])
+    assert np.all(result.predicted > 0)
+    assert np.all(np.abs(result.ratio - 1) <= AGREEMENT), result.ratio
+
+
+def test_preload_fingers_hold_what_their_squeeze_predicts(box):
+    """Position fingers squeezing with 0.3 x max force hold, across the pair's axis, what the exact
+    model predicts for contacts whose max force is that squeeze."""
+    grasp = _pair(box, "soft")
+    across = AXES[[1, 2, 3]]  # +fy, +fz, +tx: the fingers' forces stay at the squeeze
+    result = simulate_directions(build_scene(box, grasp, controller="preload", preload=0.3), across)
+    squeezed = eg.resistance(grasp.with_forces(max_force=0.3 * 5.0), across).resistance
+    np.testing.assert_allclose(result.simulated, squeezed, rtol=0.05)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda o, g: build_scene(o, eg.Grasp(np.stack([g.points] * 2), np.stack([g.normals] * 2), 0.5, 5.0)),
+     "one spatial ellipgrasp.Grasp"),
+    (lambda o, g: build_scene(o, g, controller="magic"), "controller must be one of"),
+    (lambda o, g: build_scene(o, g, controller="preload", preload=1.5), "preload must be a share"),
+    (lambda o, g: build_scene(o, eg.Grasp(g.points * 0.5, g.normals, 0.5, 5.0)), "from the surface"),
+])
+def test_bad_scenes_are_named(box, make, message):
+    with pytest.raises(ValueError, match=message):
+        make(box, _pair(box, "hard"))
+
+
+def test_a_contact_inside_the_convex_hull_is_refused():
+    torus = resolve_object("torus")
+    mesh = torus.mesh
+    inner = int(np.argmin(np.linalg.norm(mesh.triangles_center[:, :2], axis=1)))  # a face of the hole
+    outer = int(np.argmax(np.linalg.norm(mesh.triangles_center[:, :2], axis=1)))
+    faces = [inner, outer]
+    grasp = eg.Grasp(mesh.triangles_center[faces], -mesh.face_normals[faces], 0.5, 5.0, torque_scale=torus.torque_scale,
+                     center=torus.center)
+    with pytest.raises(ValueError, match="inside its convex hull"):
+        build_scene(torus, grasp)
+
+
+def test_command_line(tmp_path, capsys, box):
+    path = tmp_path / "pair.json"
+    path.write_text(json.dumps({"defaults": {"friction": 0.5, "max_force": 5.0, "torque_scale": box.torque_scale,
+                                             "contact": "soft", "torsion": 0.005},
+                                "grasps": [{"name": "pair", "points": [[-0.03, 0.0, 0.01], [0.03, 0.0, 0.01]],
+                                            "normals": [[1, 0, 0], [-1, 0, 0]]}]}))
+    assert main(["simulate", "box", "--grasp", str(path), "--format", "json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    directions = out["grasps"][0]["directions"]
+    assert len(directions) == 12 and {"u", "predicted", "simulated"} <= set(directions[0])
+    assert all(abs(d["simulated"] / d["predicted"] - 1) <= AGREEMENT for d in directions)
+    assert main(["simulate", "box", "--grasp", str(path), "--preload", "2", "--controller", "preload"]) == 2
+    assert "--preload must be a share" in capsys.readouterr().err
