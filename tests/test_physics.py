@@ -75,7 +75,7 @@ def test_preload_fingers_hold_what_their_squeeze_predicts(box):
      "one spatial ellipgrasp.Grasp"),
     (lambda o, g: build_scene(o, g, controller="magic"), "controller must be one of"),
     (lambda o, g: build_scene(o, g, controller="preload", preload=1.5), "preload must be a share"),
-    (lambda o, g: build_scene(o, eg.Grasp(g.points * 0.5, g.normals, 0.5, 5.0)), "from the surface"),
+    (lambda o, g: build_scene(o, eg.Grasp(g.points * 1.5, g.normals, 0.5, 5.0)), "from the surface"),
 ])
 def test_bad_scenes_are_named(box, make, message):
     with pytest.raises(ValueError, match=message):
@@ -107,3 +107,21 @@ def test_command_line(tmp_path, capsys, box):
     assert all(abs(d["simulated"] / d["predicted"] - 1) <= AGREEMENT for d in directions)
     assert main(["simulate", "box", "--grasp", str(path), "--preload", "2", "--controller", "preload"]) == 2
     assert "--preload must be a share" in capsys.readouterr().err
+
+
+def _result(predicted, simulated, zero_failed, fc):
+    return {"ideal": {"predicted": predicted, "simulated": simulated, "zero_failed": zero_failed},
+            "fc": {"ellipsoid": fc[0], "exact": fc[1], "sound": fc[2], "polyhedral": fc[3]}}
+
+
+def test_study_verdicts_and_ratios_from_results():
+    from ellipgrasp.studies.physics_study import _ratios, _verdict_rows, simulation_holds
+
+    holds = _result([2.0, 1.0], [2.02, 0.9], [False, False], (True, True, True, True))
+    fails = _result([2.0, 0.0], [1.98, 0.0], [False, True], (True, False, False, True))
+    assert simulation_holds(holds) and not simulation_holds(fails)
+    ratios = _ratios([holds, fails])
+    assert ratios["directions"] == 3 and ratios["within_3_percent"] == pytest.approx(2 / 3)
+    assert ratios["zero_directions"] == 1 and ratios["zero_failed"] == 1 and ratios["min"] == pytest.approx(0.9)
+    rows = {row[0]: row[1:] for row in _verdict_rows([holds, fails])}
+    assert rows["exact"] == ["2 / 2", 0, 0] and rows["ellipsoid"] == ["1 / 2", 1, 0]

@@ -198,3 +198,28 @@ def test_command_line_prints_whether_each_grasp_holds_the_wrench(capsys):
     assert main(["evaluate", "examples/grasps.json", "--resist", "0,0,1,0,0,0", "--method", "sound"]) == 2
     assert main(["evaluate", "examples/grasps.json", "--resist", "0,0,1,0,0,0", "--sides", "8"]) == 2
     assert "--sides is not an option of --resist" in capsys.readouterr().err
+
+
+def test_compiled_ellipsoid_resistance_equals_the_numpy_reference():
+    """The ray exits compiled and in numpy, on the same ellipsoids (Eq. 13 and optimal weights: the
+    weights themselves differ between their two implementations by up to 1e-9, issue #16), and the
+    whole option with uniform weights."""
+    from ellipgrasp.methods._kernels.resistance import ray_exits
+    from ellipgrasp.methods.gws import combinations, contact_terms, weighted_ellipsoids
+    from ellipgrasp.methods.resistance import FLAT_TOLERANCE, SPAN_TOLERANCE, _ray_exits
+
+    grasps = [random_grasps(40, contacts=m, seed=20 + m) for m in (3, 4)] + [_pair(), _pair("soft")]
+    U = _unit(np.random.default_rng(12), 7)
+    zeros = 0
+    for g in grasps:
+        compiled = eg.resistance(g, U, "ellipsoid").resistance
+        reference = eg.resistance(g, U, "ellipsoid", kernel="numpy").resistance
+        np.testing.assert_allclose(compiled, reference, rtol=1e-9, atol=1e-12)
+        zeros += int(np.sum(reference == 0.0))
+        flat = g.reshape(-1)
+        centers, shapes = contact_terms(flat, eg.EllipsoidCone("paper"), "wrench")
+        c, S, level = weighted_ellipsoids(centers, shapes, combinations(g.contact_count, 2), "optimal", "numpy")
+        P = np.broadcast_to(-U, (flat.size,) + U.shape)
+        np.testing.assert_allclose(ray_exits(c, S, level, P, FLAT_TOLERANCE, SPAN_TOLERANCE),
+                                   _ray_exits(c, S, level, P), rtol=1e-9, atol=1e-12)
+    assert zeros > 0  # flat grasps and grasps whose origin is outside are among them

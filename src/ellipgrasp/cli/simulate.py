@@ -23,6 +23,12 @@ def add_simulate_parser(sub: Any, positive_number: Any) -> None:
     sim.add_argument("--preload", type=positive_number(), default=0.3, help="preload share of max force (default 0.3)")
     sim.add_argument("--format", choices=["table", "json"], default="table")
     sim.set_defaults(run=simulate_command)
+    study = sub.add_parser("physics-study", help="the physics study: predicted against simulated resistance (MuJoCo)")
+    study.add_argument("--out", default="physics-study", help="output folder (default: physics-study)")
+    study.add_argument("--quick", action="store_true", help="a few grasps (a minute)")
+    study.add_argument("--seed", type=int, default=0)
+    study.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
+    study.set_defaults(run=physics_study_command)
 
 
 def _single_grasps(path: str) -> list:
@@ -72,4 +78,20 @@ def simulate_command(args: argparse.Namespace) -> int:
         rows = [[AXIS_NAMES[k], r.predicted[k], r.simulated[k], "-" if not np.isfinite(r.ratio[k]) else r.ratio[k]]
                 for k in range(len(r.predicted))]
         print(text_table(["direction", "predicted", "simulated", "ratio"], rows))
+    return 0
+
+
+def physics_study_command(args: argparse.Namespace) -> int:
+    try:
+        from ellipgrasp.studies.physics_study import run_physics_study
+    except ImportError:
+        raise ValueError("physics-study needs MuJoCo: pip install 'ellipgrasp[physics]'") from None
+    if args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0; got {args.seed}.")
+    summary = run_physics_study(args.out, quick=args.quick, seed=args.seed, show=not args.no_progress)
+    r = summary["ratios"]
+    print(f"report: {args.out}/report.md ({summary['elapsed_s']:.0f} s, {summary['grasps']} grasps)")
+    print(f"ideal controller: {100 * r['within_3_percent']:.1f} % of {r['directions']} directions within 3 % of the "
+          f"prediction (median {r['median']:.4f}); {r['zero_failed']} of {r['zero_directions']} zero-resistance "
+          "directions fail at 1 %")
     return 0

@@ -69,23 +69,25 @@ def antipodal_partners(cloud: SurfaceCloud, friction: float, trials: int, rng: n
     return pairs[in_both_cones(p[:, 0], n[:, 0], p[:, 1], n[:, 1], friction)]
 
 
-def surface_normals(obj: MeshObject, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The mesh's own inward normals (N, 3) at contact points (N, 3) and their distance to the mesh.
+def surface_normals(obj: MeshObject, points: np.ndarray, normals: np.ndarray,
+                    hull: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The mesh's own inward normals (N, 3) at contact points (N, 3), their distance to the mesh and
+    the nearest points on it (N, 3) (with ``hull``: on its convex hull, what a physics engine collides).
 
     Each point takes the face nearest to it (trimesh's point-triangle distance); among faces within
     1e-9 of the extent of that distance (an edge or a vertex), the one whose inward normal is closest
     to the given ``normals`` (N, 3). A grasp's normals may differ from its mesh's faces (a planner's
     smoothed cloud normals); a simulation touches the faces.
     """
-    mesh = obj.mesh
+    mesh = obj.mesh.convex_hull if hull else obj.mesh
     triangles = np.asarray(mesh.triangles)
     inward = -np.asarray(mesh.face_normals)
     scale = float(np.max(mesh.extents))
-    found, distances = np.empty((len(points), 3)), np.empty(len(points))
+    found, distances, nearest = np.empty((len(points), 3)), np.empty(len(points)), np.empty((len(points), 3))
     for k, (p, n) in enumerate(zip(np.asarray(points, dtype=float), np.asarray(normals, dtype=float))):
         closest = trimesh.triangles.closest_point(triangles, np.broadcast_to(p, (len(triangles), 3)))
         distance = np.linalg.norm(closest - p, axis=1)
         near = np.flatnonzero(distance <= distance.min() + 1e-9 * scale)
         best = near[np.argmax(inward[near] @ n)]
-        found[k], distances[k] = inward[best], distance[best]
-    return found, distances
+        found[k], distances[k], nearest[k] = inward[best], distance[best], closest[best]
+    return found, distances, nearest

@@ -15,6 +15,7 @@ distance for the ellipsoids), reached in the direction opposite the nearest boun
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -122,13 +123,19 @@ def _ray_exits(c: np.ndarray, S: np.ndarray, level: float, P: np.ndarray) -> np.
     return t.min(axis=-1)
 
 
-def _ellipsoid(grasp: Grasp, directions: np.ndarray, cone: Any, weights: str, space: Space) -> np.ndarray:
-    """(B, N) resistance of the ellipsoid model (its combination ellipsoids; normalised units)."""
+def _ellipsoid(grasp: Grasp, directions: np.ndarray, cone: Any, weights: str, space: Space,
+               kernel: str) -> np.ndarray:
+    """(B, N) resistance of the ellipsoid model (its combination ellipsoids; normalised units), by
+    the compiled kernel or (``kernel="numpy"``) the numpy reference :func:`_ray_exits`."""
     model = resolve_cone(cone)
     centers, shapes = contact_terms(grasp, model, space)  # (B, m, k, D), (B, m, k, D, D)
     combos = combinations(grasp.contact_count, model.count)
-    c, S, level = weighted_ellipsoids(centers, shapes, combos, weights, "numpy")
-    return _ray_exits(c, S, level, -directions)
+    c, S, level = weighted_ellipsoids(centers, shapes, combos, weights, kernel)
+    if kernel == "numpy":
+        return _ray_exits(c, S, level, -directions)
+    from ellipgrasp.methods._kernels.resistance import ray_exits
+
+    return ray_exits(c, S, level, -directions, FLAT_TOLERANCE, SPAN_TOLERANCE)
 
 
 def _polyhedral(grasp: Grasp, directions: np.ndarray, sides: int | None, norm: Norm, space: Space) -> np.ndarray:
@@ -146,7 +153,7 @@ def _polyhedral(grasp: Grasp, directions: np.ndarray, sides: int | None, norm: N
 
 def resistance(grasp: Grasp, wrenches: Any = None, method: str = "exact", *, force: Any = None, torque: Any = None,
                norm: Norm = "linf", space: Space = "wrench", cone: Any = "paper", weights: str = "uniform",
-               sides: int | None = None) -> Resistance:
+               sides: int | None = None, kernel: str = "numba") -> Resistance:
     """How large a disturbance of each direction the grasp resists.
 
     Parameters
@@ -156,8 +163,9 @@ def resistance(grasp: Grasp, wrenches: Any = None, method: str = "exact", *, for
         tau]``; only their directions matter for the resistance, their sizes for the margin); or
         ``force`` and ``torque`` (N, 3) in N and N m (spatial grasps), converted with each grasp's
         torque scale.
-    method : ``"exact"`` (cone program; options ``norm``), ``"ellipsoid"`` (closed form; ``cone``,
-        ``weights``) or ``"polyhedral"`` (LP; ``sides``, ``norm``). ``space``: every method.
+    method : ``"exact"`` (cone program; options ``norm``), ``"ellipsoid"`` (closed form, compiled;
+        ``cone``, ``weights``, ``kernel="numpy"`` for the numpy reference) or ``"polyhedral"`` (LP;
+        ``sides``, ``norm``). ``space``: every method.
 
     Returns
     -------
@@ -170,6 +178,7 @@ def resistance(grasp: Grasp, wrenches: Any = None, method: str = "exact", *, for
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", SPACES)
     require_choice(weights, "weights", WEIGHTS)
+    require_choice(kernel, "kernel", ("numba", "numpy"))
     if method == "ellipsoid" and not (isinstance(cone, str) and cone in CONE_NAMES):
         raise ValueError(f"cone must be one of {', '.join(repr(c) for c in CONE_NAMES)} for the resistance; got {cone!r}.")
     w = task_wrenches(grasp, wrenches, force, torque, space)
@@ -190,8 +199,8 @@ def resistance(grasp: Grasp, wrenches: Any = None, method: str = "exact", *, for
             moments = forces[..., 3] * (physical.torsion / physical.friction)[:, None, :]
             extras["torsion_moments"] = moments.reshape(grasp.batch_shape + forces.shape[1:3])
     elif method == "ellipsoid":
-        values = _ellipsoid(flat, U, cone, weights, space)
-        options.update(cone=cone, weights=weights)
+        values = _ellipsoid(flat, U, cone, weights, space, kernel)
+        options.update(cone=cone, weights=weights, kernel=kernel)
     else:
         values = _polyhedral(flat, U, sides, norm, space)
         options.update(sides=6 if sides is None else sides, norm=norm)
@@ -240,3 +249,22 @@ def holding_forces(grasp: Grasp, wrenches: Any = None, *, force: Any = None, tor
         moments = forces[..., 3] * scale[..., 0] * (physical.torsion / physical.friction)[:, None, :]
         out["torsion_moments"] = moments.reshape(w.shape[:-1] + (m,))
     return out
+
+
+def holding_solver(grasp: Grasp, space: Space = "wrench") -> Callable[[np.ndarray], tuple[float, np.ndarray]]:
+    """For one grasp (batch shape ()), a function ``wrench (D,) -> (margin [N], normal forces (m,) [N])``:
+    :func:`holding_forces`' cone program for one disturbance, its contact data computed once (NaN
+    where no forces apply -wrench)."""
+    if grasp.batch_shape != ():
+        raise ValueError("grasp must be one grasp (batch shape ()); index a batch first.")
+    unit_grasp, F = to_unit_free(grasp)
+    G, n, tangents, mu, fmax, fmin = (x[0] for x in contact_data(unit_grasp.reshape(-1), space))
+    scale = float(F)
+
+    def solve(wrench: np.ndarray) -> tuple[float, np.ndarray]:
+        delta, x = margin_forces(G, n, tangents, mu, fmax, fmin, -np.asarray(wrench, dtype=np.float64) / scale)
+        if delta is None:
+            return float("nan"), np.full(G.shape[0], np.nan)
+        return delta * scale, x[:, -1] * scale  # the last contact-frame component is the normal force
+
+    return solve

@@ -16,11 +16,11 @@ bracket around the prediction and bisection (:func:`simulated_resistance`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ellipgrasp.methods.resistance import holding_forces, resistance
+from ellipgrasp.methods.resistance import holding_solver, resistance
 from ellipgrasp.physics._mujoco import mujoco
 from ellipgrasp.physics.scene import GraspScene
 
@@ -34,18 +34,19 @@ class HoldSettings:
     of the object's extent: slip at a contact, and any motion of a contact point), the search's
     ``precision`` (share of the predicted resistance), its first bracket (``precision`` x
     2^``refinements`` either side of the prediction) and its largest value ``upper`` x the
-    prediction, and ``zero_test``:
-    the share of the grasp's largest predicted resistance at which a direction of zero predicted
-    resistance is tested (it must fail there)."""
+    prediction, and ``zero_test``: the share of the grasp's largest predicted resistance at which a
+    direction of zero predicted resistance is tested (it must fail there), held for ``zero_hold``
+    seconds (a grasp that misses a direction's resistance by a hair only creeps)."""
 
-    ramp: float = 0.05
-    hold: float = 0.25
+    ramp: float = 0.03
+    hold: float = 0.2
     slip: float = 1e-3
     motion: float = 1e-2
-    precision: float = 0.002
-    refinements: int = 4
+    precision: float = 0.004
+    refinements: int = 3
     upper: float = 1.5
     zero_test: float = 0.01
+    zero_hold: float = 1.0
 
 
 def _rotation(quaternion: np.ndarray) -> np.ndarray:
@@ -129,13 +130,14 @@ def contact_motion(scene: GraspScene, position0: np.ndarray, rotation0: np.ndarr
 def _ideal_forces(scene: GraspScene, wrench: np.ndarray) -> np.ndarray:
     """The ideal fingers' normal forces for a disturbance: the exact model's largest-margin forces
     that hold it (its least-violating ones beyond the resistance; none can apply it: the internal
-    forces that hold no disturbance)."""
-    grasp = scene.grasp
-    found = holding_forces(grasp, wrench[None, :])["normal_forces"][0]
+    forces that hold no disturbance), one cone program on the scene's cached contact data."""
+    if scene.solver is None:
+        scene.solver = holding_solver(scene.grasp)
+    _, found = scene.solver(wrench)
     if not np.all(np.isfinite(found)):
-        found = holding_forces(grasp, 1e-9 * wrench[None, :])["normal_forces"][0]
+        _, found = scene.solver(1e-9 * wrench)
     forces = np.where(np.isfinite(found), found, 0.0)
-    return np.clip(forces, grasp.min_force, grasp.max_force)
+    return np.clip(forces, scene.grasp.min_force, scene.grasp.max_force)
 
 
 def simulated_resistance(scene: GraspScene, direction: np.ndarray, expected: float,
@@ -202,7 +204,7 @@ def simulate_directions(scene: GraspScene, directions: np.ndarray | None = None,
             continue
         test = settings.zero_test * reference * u
         forces = _ideal_forces(scene, test) if scene.controller == "ideal" else None
-        zero_failed[k] = not hold_test(scene, test, forces, settings, start)[0]
+        zero_failed[k] = not hold_test(scene, test, forces, replace(settings, hold=settings.zero_hold), start)[0]
         simulated[k] = 0.0 if zero_failed[k] else simulated_resistance(scene, u, settings.zero_test * reference,
                                                                        settings)
     return SimulationResult(U, predicted, simulated, scene.controller, zero_failed)

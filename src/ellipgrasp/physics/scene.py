@@ -7,13 +7,14 @@ Gravity is off: the disturbance under test is the only load. Contacts are stiff 
 constant of twice the time step, a solimp close to 1): MuJoCo's defaults let a contact sink by
 millimetres and soften friction. MuJoCo collides a mesh by its convex hull, so a contact point in a
 concave region of the mesh is not where the fingertip touches; :func:`build_scene` refuses such
-grasps (``hull_tolerance``).
+grasps (``hull_tolerance``) and moves the others onto the hull.
 """
 
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +24,9 @@ from ellipgrasp.mesh.cloud import hull_depth, surface_normals
 from ellipgrasp.physics._mujoco import mujoco
 
 CONTROLLERS = ("ideal", "preload")
+#: MuJoCo's no-slip iterations for soft contacts (without them their torsional friction creeps;
+#: hard contacts hold as well without, and their steps cost less).
+NOSLIP_ITERATIONS = 20
 #: Each fingertip's mass as a share of the object's: light enough not to matter in a quasi-static
 #: test, heavy enough that a stiff position servo stays many time steps per period.
 FINGER_MASS = 0.02
@@ -50,6 +54,7 @@ class GraspScene:
     preload: float = 0.0
     stiffness: float = 0.0
     normal_deviation: float = 0.0
+    solver: Any = None  # the ideal controller's holding-force program, built on first use
 
 
 def _mass_properties(obj: MeshObject, density: float) -> tuple[float, np.ndarray]:
@@ -99,9 +104,10 @@ def scene_xml(obj: MeshObject, grasp: Grasp, controller: str, timestep: float, f
     damping = 2.0 * np.sqrt(stiffness * finger_mass)  # critically damped position fingers
     actuators = "".join(_actuator_xml(i, controller, float(grasp.max_force[i]), stiffness, damping)
                         for i in range(grasp.contact_count))
+    noslip = NOSLIP_ITERATIONS if grasp.has_soft_contacts else 0
     inertial = " ".join(f"{inertia[i, j]:.12g}" for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))
     return f"""<mujoco model="ellipgrasp grasp">
-  <option timestep="{timestep:.9g}" gravity="0 0 0" cone="elliptic" impratio="10" noslip_iterations="20"
+  <option timestep="{timestep:.9g}" gravity="0 0 0" cone="elliptic" impratio="10" noslip_iterations="{noslip}"
           integrator="implicitfast"/>
   <asset><mesh name="object" vertex="{vertices}" face="{faces}"/></asset>
   <worldbody>
@@ -117,16 +123,19 @@ def scene_xml(obj: MeshObject, grasp: Grasp, controller: str, timestep: float, f
 
 
 def _on_faces(obj: MeshObject, grasp: Grasp, extent: float, tolerance: float) -> tuple[Grasp, float]:
-    """The grasp with each contact's normal replaced by its mesh face's inward normal (what the
-    simulated fingertip touches), and the largest change [deg]; ValueError for a contact farther
-    than ``tolerance`` x the extent from the surface."""
-    normals, distance = surface_normals(obj, grasp.points, grasp.normals)
+    """The grasp with each contact moved to the nearest point of the mesh's convex hull (at most
+    ``hull_tolerance`` away, checked by the caller) and its normal replaced by the inward normal of
+    that hull face (MuJoCo collides the hull: what the simulated fingertip touches; on a convex mesh
+    these are the mesh's own points and faces), and the largest change of a normal [deg];
+    ValueError for a contact farther than ``tolerance`` x the extent from the mesh."""
+    _, distance, _ = surface_normals(obj, grasp.points, grasp.normals)
+    normals, _, points = surface_normals(obj, grasp.points, grasp.normals, hull=True)
     if np.any(distance > tolerance * extent):
         k = int(np.argmax(distance))
         raise ValueError(f"contact {k + 1} lies {float(distance[k]):.3g} from the surface of {obj.name} "
                          f"(at most {tolerance:g} x its extent); the fingertip would not touch it there.")
     deviation = float(np.degrees(np.max(np.arccos(np.clip(np.einsum("md,md->m", normals, grasp.normals), -1, 1)))))
-    simulated = Grasp(grasp.points, normals, grasp.friction, grasp.max_force, grasp.min_force, grasp.torque_scale,
+    simulated = Grasp(points, normals, grasp.friction, grasp.max_force, grasp.min_force, grasp.torque_scale,
                       grasp.center, contact=["soft" if s else "hard" for s in grasp.soft],
                       torsion=grasp.torsion if grasp.has_soft_contacts else None)
     return simulated, deviation
@@ -145,9 +154,10 @@ def build_scene(obj: MeshObject, grasp: Grasp, controller: str = "ideal", preloa
         object's convex hull, as a share of its extent (MuJoCo collides meshes by their hulls).
     surface_tolerance : largest distance of a contact point from the mesh (share of the extent).
 
-    The fingertips touch the mesh's faces, so the simulated grasp (``scene.grasp``, also what the
-    prediction uses) takes each contact's face normal; a planner's smoothed normals differ by
-    degrees on a faceted mesh (``scene.normal_deviation``).
+    The fingertips touch the faces of the mesh's convex hull, so the simulated grasp (``scene.grasp``,
+    also what the prediction uses) takes the normal of the hull face each contact lies on; a
+    planner's smoothed normals differ by degrees on a faceted mesh, and by tens on a noisy one
+    where the hull bridges small bumps (``scene.normal_deviation``).
     """
     if not isinstance(grasp, Grasp) or grasp.batch_shape != () or grasp.dim != 3:
         raise ValueError("grasp must be one spatial ellipgrasp.Grasp (batch shape ()); index a batch first.")
@@ -156,12 +166,15 @@ def build_scene(obj: MeshObject, grasp: Grasp, controller: str = "ideal", preloa
     if not 0.0 < preload <= 1.0:
         raise ValueError(f"preload must be a share of max force in (0, 1]; got {preload!r}.")
     extent = float(np.max(obj.mesh.extents))
-    grasp, deviation = _on_faces(obj, grasp, extent, surface_tolerance)
     depth = hull_depth(obj, grasp.points) / extent
     if np.any(depth > hull_tolerance):
         raise ValueError(f"contact {int(np.argmax(depth)) + 1} lies {float(np.max(depth)):.2%} of the object's size "
                          "inside its convex hull; MuJoCo collides the mesh by its hull, so the fingertip could not "
                          "touch it there.")
+    grasp, deviation = _on_faces(obj, grasp, extent, surface_tolerance)
+    if not obj.mesh.is_convex:
+        warnings.warn(f"{obj.name} is not convex: MuJoCo collides its convex hull (the contacts lie on it, so the "
+                      "fingertips touch them; the object's other concavities are filled).", stacklevel=2)
     radius = 0.01 * extent if finger_radius is None else float(finger_radius)
     # position fingers: the preload force is reached by a target 1 % of the extent inside the object
     stiffness = preload * float(np.max(grasp.max_force)) / (0.01 * extent)

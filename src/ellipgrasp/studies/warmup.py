@@ -10,8 +10,11 @@ import time
 from collections.abc import Callable
 from functools import partial
 
+import numpy as np
+
 from ellipgrasp.evaluation import evaluate
 from ellipgrasp.methods.ellipsoid import ellipsoid_force_closure
+from ellipgrasp.methods.resistance import resistance
 from ellipgrasp.testing import random_grasps
 
 #: Batches from this size run on every core (a separate kernel from the one-grasp path).
@@ -38,7 +41,8 @@ def warmup_paths() -> list[tuple[str, Callable[[], object]]]:
               ("optimal weights, scalings and refinement (preset 'accurate')",
                partial(evaluate, few, preset="accurate")),
               ("optimal weights, verdict + d_min", partial(evaluate, few, weights="optimal", early_rejection=True)),
-              ("refined quality", partial(evaluate, few, refine=True))]
+              ("refined quality", partial(evaluate, few, refine=True)),
+              ("directional resistance, ellipsoid", partial(resistance, few, np.eye(6), "ellipsoid"))]
     return paths
 
 
