@@ -141,13 +141,14 @@ def _ideal_forces(scene: GraspScene, wrench: np.ndarray) -> np.ndarray:
 
 
 def simulated_resistance(scene: GraspScene, direction: np.ndarray, expected: float,
-                         settings: HoldSettings = HoldSettings()) -> float:
+                         settings: HoldSettings = HoldSettings(), start: mujoco.MjData | None = None) -> float:
     """The largest s for which the simulated grasp holds s x ``direction`` (unit, scaled wrench
     units), to ``settings.precision`` x ``expected`` (the predicted resistance, or the range to
     search below): a bracket of ``expected`` x (1 -+ precision x 2^(refinements)) tested first,
     widened by halving (below) or to ``settings.upper`` x ``expected`` (above) where it does not
-    hold the answer, then bisected with :func:`hold_test`; 0 when even the smallest load slips."""
-    start = _settled(scene)
+    hold the answer, then bisected with :func:`hold_test`; 0 when even the smallest load slips.
+    ``start``: the settled state (made here when not given)."""
+    start = _settled(scene) if start is None else start
 
     def holds(s: float) -> bool:
         wrench = s * direction
@@ -200,11 +201,11 @@ def simulate_directions(scene: GraspScene, directions: np.ndarray | None = None,
     start = _settled(scene)
     for k, u in enumerate(U):
         if predicted[k] > 0:
-            simulated[k] = simulated_resistance(scene, u, float(predicted[k]), settings)
+            simulated[k] = simulated_resistance(scene, u, float(predicted[k]), settings, start)
             continue
         test = settings.zero_test * reference * u
         forces = _ideal_forces(scene, test) if scene.controller == "ideal" else None
         zero_failed[k] = not hold_test(scene, test, forces, replace(settings, hold=settings.zero_hold), start)[0]
         simulated[k] = 0.0 if zero_failed[k] else simulated_resistance(scene, u, settings.zero_test * reference,
-                                                                       settings)
+                                                                       settings, start)
     return SimulationResult(U, predicted, simulated, scene.controller, zero_failed)
