@@ -65,7 +65,8 @@ def test_antipodal_partners_lie_in_both_cones():
 @pytest.mark.parametrize("kwargs, message", [({"fingers": 1}, "fingers"), ({"time_budget": 0.0}, "time_budget"),
                                              ({"friction": -0.1}, "friction"), ({"max_force": np.nan}, "max_force"),
                                              ({"min_distance": -1.0}, "min_distance"), ({"reach": -0.1}, "reach"),
-                                             ({"rounds": 0}, "rounds")])
+                                             ({"rounds": 0}, "rounds"), ({"objective": "magic"}, "objective"),
+                                             ({"rerank": 0}, "rerank")])
 def test_bad_plan_arguments_name_themselves(kwargs, message):
     with pytest.raises(ValueError, match=message):
         plan_grasps(resolve_object("box"), **kwargs)
@@ -77,7 +78,7 @@ def test_plan_cli_json_is_a_grasp_file(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["units"] == "metres" and len(out["grasps"]) == 2
     for item in out["grasps"]:
-        assert set(item) >= {"points", "normals", "force_closure", "quality", "polyhedral_epsilon"}
+        assert set(item) >= {"points", "normals", "force_closure", "quality", "polyhedral_epsilon", "exact_epsilon"}
         assert np.shape(item["points"]) == (3, 3)
     path = tmp_path / "plan.json"
     path.write_text(json.dumps(out))
@@ -180,3 +181,22 @@ def test_planner_options_are_checked_once_and_named():
     options = PlanOptions(fingers=3, rounds=2, check=False, top=1)
     assert plan_grasps(obj, options).settings["fingers"] == 3
     assert plan_grasps(obj, options, fingers=2).settings["fingers"] == 2  # settings replace the options' values
+
+
+@pytest.mark.parametrize("objective, quality", [("exact", lambda g: evaluate(g, "exact").quality),
+                                                ("refined", lambda g: evaluate(g, refine=True).refined_quality)])
+def test_an_objective_reranks_the_same_search_and_never_loses_to_d_min(objective, quality):
+    """With fixed rounds the search is the same; the objective reorders its best distinct candidates,
+    so the top grasp is at least as good by the objective as the d_min top grasp, which is among them."""
+    obj = resolve_object("box")
+    by_dmin = plan_grasps(obj, fingers=4, top=3, rounds=4, seed=3, check=False)
+    by_objective = plan_grasps(obj, fingers=4, top=3, rounds=4, seed=3, check=False, objective=objective)
+    assert by_objective.settings["objective"] == objective and by_objective.settings["rerank"] >= 1
+    assert float(quality(by_objective.grasps[0].grasp)) >= float(quality(by_dmin.grasps[0].grasp)) - 1e-9
+    for planned in by_dmin.grasps + by_objective.grasps:  # every returned grasp carries its exact epsilon
+        assert planned.exact_epsilon == pytest.approx(float(evaluate(planned.grasp, "exact").quality), rel=1e-9)
+
+
+def test_objective_is_an_option_of_fingertips(capsys):
+    assert main(["plan", "box", "--gripper", "parallel", "--objective", "exact", "--rounds", "1"]) == 2
+    assert "--objective is an option of --gripper fingertips" in capsys.readouterr().err

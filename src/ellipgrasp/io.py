@@ -29,7 +29,7 @@ from ellipgrasp.grasp import Grasp
 GRASP_KEYS = ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "tangents",
               "contact", "torsion")
 #: Result keys that ``ellipgrasp plan --format json`` writes beside a grasp; read and ignored.
-RESULT_KEYS = ("force_closure", "quality", "polyhedral_epsilon", "jaw")
+RESULT_KEYS = ("force_closure", "quality", "polyhedral_epsilon", "exact_epsilon", "jaw")
 #: Keys that ``ellipgrasp plan --format json`` writes beside ``grasps``; read and ignored.
 PLAN_KEYS = ("mesh", "units", "settings", "search")
 #: Deepest list nesting of one value (batch dimensions, contacts, coordinates).

@@ -166,10 +166,12 @@ def plan_command(args: argparse.Namespace) -> int:
     print(f"searched {result.seconds:.3f} s (after {search['kernel_load_seconds']:.2f} s loading the compiled kernels): "
           f"{result.evaluated:,} grasps scored in {result.rounds} refinement rounds"
           + ("" if args.no_check else f"; polyhedral check {result.check_seconds:.2f} s"))
-    rows = [[rank + 1, p.force_closure, p.quality, "-" if p.polyhedral_epsilon is None else p.polyhedral_epsilon]
+    rows = [[rank + 1, p.force_closure, p.quality, "-" if p.exact_epsilon is None else p.exact_epsilon,
+             "-" if p.polyhedral_epsilon is None else p.polyhedral_epsilon]
             + ([] if p.jaw is None else [p.jaw["width"]]) for rank, p in enumerate(result.grasps)]
-    print(text_table(["grasp", "force closure", "quality (d_min)", f"polyhedral epsilon ({args.sides} sides)"]
-                     + (["jaw width"] if args.gripper == "parallel" else []), rows))
+    print(text_table(["grasp", "force closure", "quality (d_min)", "exact epsilon",
+                      f"polyhedral epsilon ({args.sides} sides)"] + (["jaw width"] if args.gripper == "parallel" else []),
+                     rows))
     for rank, p in enumerate(result.grasps):
         print(f"grasp {rank + 1}:")
         print(text_table(["contact", "point", "inward normal"],
@@ -184,7 +186,8 @@ def _plan(obj, args: argparse.Namespace, plan_grasps):
     if args.gripper == "parallel":
         from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps
 
-        given = [flag for flag, value in (("--fingers", args.fingers), ("--reach", args.reach)) if value is not None]
+        given = [flag for flag, value in (("--fingers", args.fingers), ("--reach", args.reach),
+                                           ("--objective", args.objective)) if value is not None]
         if given or args.anywhere:
             raise ValueError(f"{(given or ['--anywhere'])[0]} is an option of --gripper fingertips; a parallel jaw has "
                              "two pads where it closes (set --max-width and --pad-torsion).")
@@ -199,7 +202,8 @@ def _plan(obj, args: argparse.Namespace, plan_grasps):
     return plan_grasps(obj, fingers=4 if args.fingers is None else args.fingers, top=args.top,
                        time_budget=args.time_budget, friction=args.friction, max_force=args.max_force, cone=args.cone,
                        seed=args.seed, check=not args.no_check, sides=args.sides,
-                       reach=None if args.anywhere else (0.01 if args.reach is None else args.reach), rounds=args.rounds)
+                       reach=None if args.anywhere else (0.01 if args.reach is None else args.reach), rounds=args.rounds,
+                       objective=args.objective or "dmin")
 
 
 def _jaw_of(item: Any, path: str, index: int) -> dict | None:

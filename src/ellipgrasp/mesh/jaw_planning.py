@@ -16,6 +16,7 @@ from ellipgrasp.mesh.objects import MeshObject
 from ellipgrasp.mesh.planning import PlannedGrasp, PlanResult
 from ellipgrasp.mesh.search import niches
 from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
+from ellipgrasp.methods.exact import evaluate_exact
 from ellipgrasp.methods.polyhedral import evaluate_polyhedral
 
 
@@ -145,10 +146,11 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
     epsilons = (list(np.asarray(evaluate_polyhedral(chosen.grasp, sides=opts.sides).quality, dtype=float)) if opts.check
                 else [None] * chosen.size)
     check_seconds = time.perf_counter() - check_start if opts.check else 0.0
+    exact = evaluate_exact(chosen.grasp).quality  # the true stability of every returned grasp
     planned = [PlannedGrasp(chosen.grasp[k], bool(final.force_closure[k]), float(final.quality[k]), epsilons[k],
                             {"center": chosen.center[k].tolist(), "axis": chosen.axis[k].tolist(),
                              "width": float(chosen.width[k]), "approach": chosen.approach[k].tolist(),
-                             "max_width": opts.max_width})
+                             "max_width": opts.max_width}, float(exact[k]))
                for k in range(chosen.size)]
     settings_out = {"gripper": "parallel", "max_width": opts.max_width, "torsion": opts.torsion,
                     "friction": opts.friction, "max_force": opts.max_force, "top": opts.top,

@@ -26,28 +26,32 @@ from ellipgrasp._validate import require_bool, require_positive_float, require_p
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.io import grasp_record
 from ellipgrasp.mesh.cloud import SurfaceCloud, antipodal_partners
+from ellipgrasp.mesh.objectives import OBJECTIVES, objective_values, seconds_per_grasp
 from ellipgrasp.mesh.objects import MeshObject
 from ellipgrasp.mesh.search import Scorer, Search, distinct, initial_tuples, niches
 from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
+from ellipgrasp.methods.exact import evaluate_exact
 from ellipgrasp.methods.polyhedral import evaluate_polyhedral
 
 
 @dataclass(frozen=True)
 class PlannedGrasp:
     """One planned grasp: ``grasp`` (a single Grasp, m contacts), the ellipsoid verdict and quality
-    (d_min, wrench units) and, when checked, the polyhedral epsilon (qhull, ``sides``-sided cones)."""
+    (d_min, wrench units), when checked the polyhedral epsilon (qhull, ``sides``-sided cones), and
+    the exact circular-cone epsilon (the true stability, whatever the objective ranked by)."""
 
     grasp: Grasp
     force_closure: bool
     quality: float
     polyhedral_epsilon: float | None = None
     jaw: dict | None = None  # parallel-jaw grasps: centre, axis, width, approach, max_width
+    exact_epsilon: float | None = None
 
     def to_dict(self) -> dict:
         """The JSON form (:func:`ellipgrasp.io.grasp_record`): the grasp, its verdict, quality and
         polyhedral_epsilon; a grasps file that ``ellipgrasp evaluate`` and ``show`` read."""
         results: dict[str, Any] = {"force_closure": bool(self.force_closure), "quality": self.quality,
-                                   "polyhedral_epsilon": self.polyhedral_epsilon}
+                                   "polyhedral_epsilon": self.polyhedral_epsilon, "exact_epsilon": self.exact_epsilon}
         if self.jaw is not None:
             results["jaw"] = self.jaw
         return grasp_record(self.grasp, None, **results)
@@ -66,9 +70,10 @@ class PlanResult:
     settings: dict = field(default_factory=dict)
 
 
-def _load_kernels(fingers: int, cones: list) -> None:
+def _load_kernels(fingers: int, cones: list, objective: str = "dmin") -> float:
     """Run the early-rejection kernels once on small and parallel-sized batches (a fresh process
-    loads them from numba's cache, 0.3-0.5 s, or compiles them), so the search budget is search."""
+    loads them from numba's cache, 0.3-0.5 s, or compiles them), so the search budget is search;
+    returns the objective's seconds per grasp (measured on 8 grasps, its kernels loaded)."""
     rng = np.random.default_rng(0)
     for size in (1, 512):
         p = rng.normal(size=(size, fingers, 3))
@@ -76,6 +81,7 @@ def _load_kernels(fingers: int, cones: list) -> None:
         g = Grasp(p, -p, 0.5, 1.0)
         for model in cones:
             evaluate_ellipsoid(g, model, early_rejection=True)
+    return seconds_per_grasp(g[:8], objective, cones[0] if isinstance(cones[0], str) else "paper")
 
 
 #: Seconds the search leaves of the budget for picking and evaluating the top grasps (about 3 ms).
@@ -114,6 +120,11 @@ class PlanOptions:
         ``screen_share`` of them screened.
     check, sides : also compute the polyhedral (qhull) epsilon of the returned grasps, with
         ``sides``-sided pyramids.
+    objective, rerank : the search scores by d_min; then its ``rerank`` best distinct candidates
+        are scored by ``objective`` (``"dmin"``, ``"refined"``: the ellipsoid method's refined
+        quality, ``"exact"``: the exact epsilon; :mod:`ellipgrasp.mesh.objectives`) and the top
+        grasps picked by it. The search leaves that stage its time (fewer candidates where it
+        would take over half the budget). Every returned grasp carries its exact epsilon.
     """
 
     fingers: int = 4
@@ -136,6 +147,8 @@ class PlanOptions:
     rounds: int | None = None
     check: bool = True
     sides: int = 6
+    objective: str = "dmin"
+    rerank: int = 32
 
     def __post_init__(self) -> None:
         fingers = require_positive_int(self.fingers, "fingers", minimum=2)
@@ -153,7 +166,10 @@ class PlanOptions:
             "friction": require_positive_float(self.friction, "friction"),
             "max_force": require_positive_float(self.max_force, "max_force"),
             "check": require_bool(self.check, "check"),
+            "rerank": require_positive_int(self.rerank, "rerank"),
         }
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {', '.join(repr(o) for o in OBJECTIVES)}; got {self.objective!r}.")
         if not 0.0 < self.screen_share <= 1.0:
             raise ValueError(f"screen_share must be in (0, 1]; got {self.screen_share!r}.")
         if self.min_distance is not None and not float(self.min_distance) >= 0.0:
@@ -190,7 +206,9 @@ def plan_grasps(obj: MeshObject, options: PlanOptions | None = None, **settings:
     extent = float(np.max(obj.mesh.extents))
     min_distance = 0.05 * extent if opts.min_distance is None else float(opts.min_distance)
     warm = time.perf_counter()
-    _load_kernels(opts.fingers, [c for c in (opts.cone, opts.screen) if c is not None])
+    per_grasp = _load_kernels(opts.fingers, [c for c in (opts.cone, opts.screen) if c is not None], opts.objective)
+    # the second stage's candidates and time: at most half the budget
+    rerank = opts.rerank if per_grasp == 0.0 else max(1, min(opts.rerank, int(0.5 * opts.time_budget / (1.5 * per_grasp))))
     start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
     rng = np.random.default_rng(opts.seed)
     cloud = SurfaceCloud(obj, opts.cloud_size, rng, None if opts.reach is None else opts.reach * extent)
@@ -204,37 +222,60 @@ def plan_grasps(obj: MeshObject, options: PlanOptions | None = None, **settings:
     screen = Scorer(obj, cloud, opts.friction, opts.max_force, opts.screen, min_distance) if opts.screen else score
     search = Search(cloud, pairs, opts.fingers, extent, rng, opts.population, opts.children, opts.fresh_candidates,
                     min_distance)
-    tuples, values = _run_search(opts, search, score, screen, start)
-    order = distinct(tuples, values, len(tuples), len(cloud))
-    order = order[np.isfinite(values[order])][:200]
-    picked = order[niches(cloud.points[tuples[order]], opts.top, min_distance)]
+    tuples, values = _run_search(opts, search, score, screen, start, 1.5 * per_grasp * rerank)
+    picked, ranked = _pick(opts, score, tuples, values, rerank, min_distance)
     chosen = score.grasps(tuples[picked])  # batch (len(picked),)
     final = evaluate_ellipsoid(chosen, opts.cone)
     seconds = time.perf_counter() - start
+    exact = ranked if ranked is not None else evaluate_exact(chosen).quality  # every grasp's true stability
     check_start = time.perf_counter()
     epsilons = (list(np.asarray(evaluate_polyhedral(chosen, sides=opts.sides).quality, dtype=float)) if opts.check
                 else [None] * len(picked))
     check_seconds = time.perf_counter() - check_start if opts.check else 0.0
-    planned = [PlannedGrasp(chosen[k], bool(final.force_closure[k]), float(final.quality[k]), epsilons[k])
-               for k in range(len(picked))]
+    planned = [PlannedGrasp(chosen[k], bool(final.force_closure[k]), float(final.quality[k]), epsilons[k],
+                            exact_epsilon=float(exact[k])) for k in range(len(picked))]
     settings_out = {"fingers": opts.fingers, "top": opts.top, "time_budget": opts.time_budget,
                     "friction": opts.friction, "max_force": opts.max_force,
                     "cone": opts.cone if isinstance(opts.cone, str) else "custom", "seed": opts.seed,
                     "min_distance": min_distance, "reach": opts.reach, "cloud_size": len(cloud), "sides": opts.sides,
                     "screen": opts.screen, "restarts": search.restarts, "kernel_load_seconds": start - warm,
+                    "objective": opts.objective, "rerank": rerank,
                     "fixed_rounds": opts.rounds}
     scored = score.count + (screen.count if screen is not score else 0)
     return PlanResult(planned, scored, search.rounds, seconds, check_seconds, settings_out)
 
 
-def _run_search(opts: PlanOptions, search: Search, score: Scorer, screen: Scorer, start: float):
+def _pick(opts: PlanOptions, score: Scorer, tuples: np.ndarray, values: np.ndarray, rerank: int,
+          min_distance: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """The returned grasps' rows: the best distinct candidates by d_min, their first ``rerank``
+    reordered by the objective (stable: ties keep the d_min order), then niches; and, for
+    ``objective="exact"``, the returned grasps' exact epsilons (else None)."""
+    order = distinct(tuples, values, len(tuples), len(score.cloud))
+    order = order[np.isfinite(values[order])][:200]
+    objective = None
+    if opts.objective != "dmin" and len(order):
+        head = order[:rerank]
+        objective = objective_values(score.grasps(tuples[head]), opts.objective,
+                                     opts.cone if isinstance(opts.cone, str) else "paper")
+        ranking = np.argsort(-objective, kind="stable")
+        order = np.concatenate([head[ranking], order[rerank:]])
+        objective = np.concatenate([objective[ranking], np.full(len(order) - len(head), np.nan)])
+    chosen = niches(score.cloud.points[tuples[order]], opts.top, min_distance)
+    picked = order[chosen]
+    if opts.objective == "exact" and objective is not None and np.all(np.isfinite(objective[chosen])):
+        return picked, objective[chosen]
+    return picked, None
+
+
+def _run_search(opts: PlanOptions, search: Search, score: Scorer, screen: Scorer, start: float, reserve: float = 0.0):
     """The first candidates and the refinement rounds (screened first when ``screen`` is a cheaper
-    model); returns every kept tuple with its score."""
+    model), ending ``reserve`` seconds early for the objective's stage; returns every kept tuple
+    with its score."""
     first = time.perf_counter()
     tuples = initial_tuples(search.cloud, search.pairs, opts.fingers, opts.candidates, search.rng)
     values, _ = screen(tuples)
     restart_cost = time.perf_counter() - first
-    end = start + opts.time_budget - _FINAL_SECONDS  # the search leaves time for the final evaluation
+    end = start + opts.time_budget - _FINAL_SECONDS - reserve  # the search leaves time for the final stages
     screened = screen is not score
     screen_end = end - (1.0 - opts.screen_share) * opts.time_budget if screened else end
     rounds = opts.rounds
