@@ -22,6 +22,24 @@ from ellipgrasp import Grasp, evaluate  # noqa: E402
 from ellipgrasp.cli import main  # noqa: E402
 from ellipgrasp.mesh import load_object, load_urdf  # noqa: E402
 
+#: The label columns: equal to 1e-9 between runs, not bitwise (the compiled kernels' last bits differ
+#: between runs on a few grasps in a thousand: 1e-15, and up to 1e-11 in the iterated exact distance).
+LABELS = ("quality", "d1", "d2", "distance", "refined_quality", "exact_quality", "exact_epsilon_lower",
+          "sound_quality", "polyhedral_quality")
+
+
+def _same_rows(a, b):
+    """Two tables hold the same rows: every column equal, the label columns to 1e-9 (nulls alike)."""
+    assert a.column_names == b.column_names and a.num_rows == b.num_rows
+    for name in a.column_names:
+        if name in LABELS:
+            x, y = (np.array([np.nan if v is None else v for v in t.column(name).to_pylist()], dtype=float)
+                    for t in (a, b))
+            np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-12, err_msg=name)
+        else:
+            assert a.column(name).equals(b.column(name)), name
+
+
 BOX_URDF = """<robot name="r"><link name="body">
   <collision><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{geometry}</geometry></collision>
 </link></robot>"""
@@ -263,7 +281,7 @@ def test_the_same_rows_on_every_engine_and_worker_count(built, tmp_path, schedul
     assert remote["engine"]["workers"] == 2 and remote["engine"]["scheduler"] == scheduler_processes
     for folder in ("local", "remote"):
         table = ds.read(str(tmp_path / folder)).sort_by([("object_id", "ascending"), ("grasp_index", "ascending")])
-        assert table.equals(expected)
+        _same_rows(table, expected)
 
 
 def test_the_embedded_cluster_on_real_object_meshes(tmp_path):
@@ -314,7 +332,7 @@ def test_rows_do_not_depend_on_the_other_objects_or_their_order(built, tmp_path)
     assert [o["object_id"] for o in more["objects"]] == ["box", "objects/a/a", "objects/b/ball", "objects/b/deep/can"]
     table = ds.read(str(tmp_path / "more"))
     ours = table.filter(np.asarray(table.column("object_id").to_pylist()) != "box")
-    assert ours.equals(ds.read(out))
+    _same_rows(ours, ds.read(out))
 
 
 def test_parallel_jaws_and_planned_grasps(tmp_path):
@@ -404,7 +422,7 @@ def test_a_killed_run_resumes_without_loss_or_repetition(tmp_path):
     clean = ds.build_dataset(shapes, str(tmp_path / "clean"), workers=0, show=False, per_object=1000, also=("exact",),
                              also_share=0.05)
     assert clean["totals"] == manifest["totals"]
-    assert ds.read(str(out)).equals(ds.read(str(tmp_path / "clean")))
+    _same_rows(ds.read(str(out)), ds.read(str(tmp_path / "clean")))
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -15,7 +15,7 @@ from ellipgrasp.mesh.planning import plan_grasps
 
 def test_planned_grasps_are_on_the_sphere_distinct_and_scored_like_evaluate():
     obj = resolve_object("icosphere")  # radius 0.05 at the origin
-    result = plan_grasps(obj, fingers=4, top=4, rounds=8, seed=1, sides=4)
+    result = plan_grasps(obj, fingers=4, top=4, rounds=8, seed=1, sides=4, objective="dmin")
     assert len(result.grasps) == 4 and result.evaluated > 1000
     qualities = [p.quality for p in result.grasps]
     assert qualities == sorted(qualities, reverse=True) and all(p.force_closure for p in result.grasps)
@@ -189,10 +189,12 @@ def test_an_objective_reranks_the_same_search_and_never_loses_to_d_min(objective
     """With fixed rounds the search is the same; the objective reorders its best distinct candidates,
     so the top grasp is at least as good by the objective as the d_min top grasp, which is among them."""
     obj = resolve_object("box")
-    by_dmin = plan_grasps(obj, fingers=4, top=3, rounds=4, seed=3, check=False)
+    by_dmin = plan_grasps(obj, fingers=4, top=3, rounds=4, seed=3, check=False, objective="dmin")
     by_objective = plan_grasps(obj, fingers=4, top=3, rounds=4, seed=3, check=False, objective=objective)
     assert by_objective.settings["objective"] == objective and by_objective.settings["rerank"] >= 1
     assert float(quality(by_objective.grasps[0].grasp)) >= float(quality(by_dmin.grasps[0].grasp)) - 1e-9
+    ranked = [float(quality(p.grasp)) for p in by_objective.grasps]
+    assert ranked == sorted(ranked, reverse=True)  # listed by the objective
     for planned in by_dmin.grasps + by_objective.grasps:  # every returned grasp carries its exact epsilon
         assert planned.exact_epsilon == pytest.approx(float(evaluate(planned.grasp, "exact").quality), rel=1e-9)
 

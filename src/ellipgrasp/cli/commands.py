@@ -203,7 +203,7 @@ def _plan(obj, args: argparse.Namespace, plan_grasps):
                        time_budget=args.time_budget, friction=args.friction, max_force=args.max_force, cone=args.cone,
                        seed=args.seed, check=not args.no_check, sides=args.sides,
                        reach=None if args.anywhere else (0.01 if args.reach is None else args.reach), rounds=args.rounds,
-                       objective=args.objective or "dmin")
+                       objective=args.objective or "refined")
 
 
 def _jaw_of(item: Any, path: str, index: int) -> dict | None:

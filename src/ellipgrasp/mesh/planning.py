@@ -122,9 +122,11 @@ class PlanOptions:
         ``sides``-sided pyramids.
     objective, rerank : the search scores by d_min; then its ``rerank`` best distinct candidates
         are scored by ``objective`` (``"dmin"``, ``"refined"``: the ellipsoid method's refined
-        quality, ``"exact"``: the exact epsilon; :mod:`ellipgrasp.mesh.objectives`) and the top
-        grasps picked by it. The search leaves that stage its time (fewer candidates where it
-        would take over half the budget). Every returned grasp carries its exact epsilon.
+        quality, the default: its 0.5-s plans' top grasps were the most stable by the exact
+        epsilon, benchmarks/plan_truth.py; ``"exact"``: the exact epsilon;
+        :mod:`ellipgrasp.mesh.objectives`) and the top grasps picked by it. The search leaves that
+        stage its time (fewer candidates where it would take over half the budget). Every returned
+        grasp carries its exact epsilon.
     """
 
     fingers: int = 4
@@ -147,7 +149,7 @@ class PlanOptions:
     rounds: int | None = None
     check: bool = True
     sides: int = 6
-    objective: str = "dmin"
+    objective: str = "refined"
     rerank: int = 32
 
     def __post_init__(self) -> None:
