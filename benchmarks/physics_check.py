@@ -15,14 +15,9 @@ import time
 
 import numpy as np
 
-import ellipgrasp as eg
 from ellipgrasp.mesh import antipodal_grasps, plan_grasps, resolve_object
 from ellipgrasp.physics import build_scene, simulate_directions
-
-
-def _soft(grasp: eg.Grasp) -> eg.Grasp:
-    return eg.Grasp(grasp.points, grasp.normals, grasp.friction, grasp.max_force, torque_scale=grasp.torque_scale,
-                    center=grasp.center, contact="soft", torsion=0.005)
+from ellipgrasp.studies.physics_grasps import with_soft_contacts
 
 
 def main() -> int:
@@ -38,7 +33,7 @@ def main() -> int:
                                                 seed=1).grasps]
         sampled = antipodal_grasps(obj, 3, args.sampled, 0.5, 5.0, seed=2)
         for label, grasp in [("planned", g) for g in planned] + [("antipodal", sampled[k]) for k in range(args.sampled)]:
-            for contact, g in (("hard", grasp), ("soft", _soft(grasp))):
+            for contact, g in (("hard", grasp), ("soft", with_soft_contacts(grasp))):
                 try:
                     scene = build_scene(obj, g)
                 except ValueError as error:

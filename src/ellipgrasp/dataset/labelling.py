@@ -96,7 +96,7 @@ def _ellipsoid_values(grasp: Grasp, options: dict[str, Any]) -> tuple[dict[str, 
         ev = evaluate(grasp[start:start + EVALUATE_BATCH], "ellipsoid", **options)
         used = dict(ev.options)
         for key in keys:
-            value = getattr(ev, key, None) if key not in ("force_closure", "quality") else getattr(ev, key)
+            value = getattr(ev, key, None)  # extras the options do not compute are None
             parts[key].append(np.full(ev.quality.shape, None, dtype=object) if value is None else np.asarray(value))
     return {key: np.concatenate(parts[key]) for key in keys}, used
 

@@ -208,53 +208,13 @@ def resistance(grasp: Grasp, wrenches: Any = None, method: str = "exact", *, for
     return Resistance(values, values / magnitude, directions, method, options, extras)
 
 
-def holding_forces(grasp: Grasp, wrenches: Any = None, *, force: Any = None, torque: Any = None,
-                   space: Space = "wrench") -> dict[str, np.ndarray]:
-    """Contact forces of the exact model that hold each disturbance with the largest friction margin.
-
-    For a disturbance w (arguments as for :func:`resistance`) the contacts must apply -w: the forces
-    maximise delta with every contact ``|f_t| <= mu f_n - delta`` (soft contacts: in circular-cone
-    coordinates) within its force bounds (one cone program each). delta >= 0 exactly when the grasp
-    holds w; below 0 the forces are the least-violating ones (what an ideal hand would command).
-
-    Returns a dict: ``margin`` (..., N) delta [N] (NaN where the bounds alone cannot apply -w),
-    ``contact_forces`` (..., N, m, 3) [N], ``normal_forces`` (..., N, m) [N] and, with soft contacts,
-    ``torsion_moments`` (..., N, m) [N m].
-    """
-    w = task_wrenches(grasp, wrenches, force, torque, space)
-    unit_grasp, F = to_unit_free(grasp)
-    flat, W = unit_grasp.reshape(-1), (w / F[..., None, None]).reshape((-1,) + w.shape[-2:])
-    G, n, tangents, mu, fmax, fmin = contact_data(flat, space)
-    B, N = W.shape[:2]
-    m, d = G.shape[1], G.shape[3]
-    frames = np.concatenate([tangents, n[:, :, None, :]], axis=2)
-
-    def one(item):
-        b, k = item
-        return margin_forces(G[b], n[b], tangents[b], mu[b], fmax[b], fmin[b], -W[b, k])
-
-    results = map_grasps(one, [(b, k) for b in range(B) for k in range(N)])
-    margin = np.full((B, N), np.nan)
-    forces = np.full((B, N, m, d), np.nan)
-    for index, (delta, x) in enumerate(results):
-        if delta is not None:
-            margin[index // N, index % N] = delta
-            forces[index // N, index % N] = np.einsum("mk,mkd->md", x, frames[index // N])
-    scale = F.reshape(-1, 1, 1, 1)
-    out = {"margin": (margin * F.reshape(-1, 1)).reshape(w.shape[:-1]),
-           "contact_forces": (forces[..., :3] * scale).reshape(w.shape[:-1] + (m, 3)),
-           "normal_forces": (np.einsum("bnmd,bmd->bnm", forces, n) * F.reshape(-1, 1, 1)).reshape(w.shape[:-1] + (m,))}
-    if d == 4:
-        physical = grasp.reshape(-1)
-        moments = forces[..., 3] * scale[..., 0] * (physical.torsion / physical.friction)[:, None, :]
-        out["torsion_moments"] = moments.reshape(w.shape[:-1] + (m,))
-    return out
-
-
 def holding_solver(grasp: Grasp, space: Space = "wrench") -> Callable[[np.ndarray], tuple[float, np.ndarray]]:
     """For one grasp (batch shape ()), a function ``wrench (D,) -> (margin [N], normal forces (m,) [N])``:
-    :func:`holding_forces`' cone program for one disturbance, its contact data computed once (NaN
-    where no forces apply -wrench)."""
+    the contact forces of the exact model that hold the disturbance (apply -wrench) with the largest
+    friction margin delta, ``|f_t| <= mu f_n - delta`` at every contact within its force bounds (one
+    cone program, :func:`~ellipgrasp.methods.socp_radius.margin_forces`; delta >= 0 exactly when the
+    grasp holds it, below 0 the least-violating forces), the contact data computed once (NaN where
+    the bounds alone cannot apply -wrench)."""
     if grasp.batch_shape != ():
         raise ValueError("grasp must be one grasp (batch shape ()); index a batch first.")
     unit_grasp, F = to_unit_free(grasp)

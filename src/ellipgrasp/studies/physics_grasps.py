@@ -53,7 +53,7 @@ def _kept(obj: MeshObject, grasp: Grasp, count: int) -> list[Grasp]:
     return [grasp[int(k)] for k in keep]
 
 
-def _soft(grasp: Grasp) -> Grasp:
+def with_soft_contacts(grasp: Grasp) -> Grasp:
     return Grasp(grasp.points, grasp.normals, grasp.friction, grasp.max_force, grasp.min_force, grasp.torque_scale,
                  grasp.center, contact="soft", torsion=TORSION)
 
@@ -78,7 +78,7 @@ def study_grasps(counts: dict[str, int], seed: int) -> list[dict[str, Any]]:
                 batch = sampler(obj, 3, 4000, FRICTION, MAX_FORCE, seed=seed + 1)
                 found += [(kind, g) for g in _kept(obj, batch, counts[kind])]
         for kind, grasp in found:
-            for contact, g in (("hard", grasp), ("soft", _soft(grasp))):
+            for contact, g in (("hard", grasp), ("soft", with_soft_contacts(grasp))):
                 cases.append({"object": name, "spec": spec, "kind": kind, "contact": contact,
                               "points": g.points.tolist(), "normals": g.normals.tolist(),
                               "torque_scale": float(g.torque_scale), "center": g.center.tolist()})
