@@ -368,14 +368,24 @@ def test_one_grasp_gets_the_unit_scales_of_its_batch():
 
     rng = np.random.default_rng(2)
     g = random_grasps(30, 4, seed=3)
-    g = Grasp(g.points * 10.0 ** rng.uniform(-3, 3, (30, 1, 1)), g.normals, 0.5, 10.0 ** rng.uniform(-5, 5, (30, 4)),
-              center=rng.normal(size=(30, 3)))
-    batch, F = to_unit_free(g)
-    for i in range(30):
-        one, f = to_unit_free(g[i])
-        assert float(f) == float(F[i])
-        for name in ("points", "max_force", "torque_scale"):
-            np.testing.assert_array_equal(getattr(one, name), getattr(batch, name)[i])
+    max_force = 10.0 ** rng.uniform(-5, 5, (30, 4))
+    spatial = Grasp(g.points * 10.0 ** rng.uniform(-3, 3, (30, 1, 1)), g.normals, 0.5, max_force,
+                    min_force=max_force * rng.uniform(0, 0.5, (30, 4)), center=rng.normal(size=(30, 3)),
+                    contact=["soft", "hard", "soft", "hard"], torsion=rng.uniform(1e-3, 1e-1, (30, 4)))
+    angle = rng.uniform(0, 2 * np.pi, (30, 4))
+    circle = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    planar = Grasp(3.0 * circle, -circle, 0.4, max_force, torque_scale=7.0)
+    for g in (spatial, planar):
+        batch, F = to_unit_free(g)
+        for i in range(30):
+            one, f = to_unit_free(g[i])
+            assert float(f) == float(F[i])
+            for name in g.__dataclass_fields__:
+                np.testing.assert_array_equal(getattr(one, name), getattr(batch, name)[i], err_msg=name)
+    far = Grasp(spatial.points[0], spatial.normals[0], 0.5, torque_scale=1e104)
+    for grasp in (far, far.reshape(1)):  # the torque-arm range, one grasp and a batch of one
+        with pytest.raises(ValueError, match="torque_scale times the largest contact distance"):
+            to_unit_free(grasp)
 
 
 #: Values each option is drawn from, valid and invalid mixed (None: leave the option out).

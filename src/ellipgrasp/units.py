@@ -37,8 +37,7 @@ def power_of_two(values: np.ndarray) -> np.ndarray:
     """The power of two nearest each positive value (1 where the value is 0); same shape."""
     values = np.asarray(values, dtype=np.float64)
     if values.ndim == 0:  # one grasp: math.frexp is the cheap path
-        one_mantissa, one_exponent = math.frexp(float(values) if values > 0.0 else 1.0)
-        return np.asarray(math.ldexp(1.0, one_exponent - (one_mantissa < math.sqrt(0.5))))
+        return np.asarray(_one_power_of_two(float(values)))
     mantissa, exponent = np.frexp(np.where(values > 0.0, values, 1.0))
     return np.ldexp(1.0, exponent - (mantissa < np.sqrt(0.5)).astype(np.int64))
 
@@ -94,9 +93,18 @@ def _one_scale(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     floor = largest / FORCE_SPREAD
     if min(forces) < floor or any(0.0 < f < floor for f in grasp.min_force.tolist()):
         _check_force_range(grasp, np.asarray(largest))
-    relative = grasp.points - grasp.center[None, :]
-    arm = max(float(relative.max()), -float(relative.min()))
-    return power_of_two(np.asarray(largest)), power_of_two(np.asarray(arm)), relative
+    relative = grasp.points - grasp.center
+    arm = max(abs(value) for row in relative.tolist() for value in row)
+    return np.asarray(_one_power_of_two(largest)), np.asarray(_one_power_of_two(arm)), relative
+
+
+def _one_power_of_two(value: float) -> float:
+    """:func:`power_of_two` of one Python float."""
+    mantissa, exponent = math.frexp(value if value > 0.0 else 1.0)
+    return math.ldexp(1.0, exponent - (mantissa < _SQRT_HALF))
+
+
+_SQRT_HALF = math.sqrt(0.5)
 
 
 def _scales(grasp: Grasp, batch_wide: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -123,24 +131,55 @@ def normalised(grasp: Grasp, force_scale: np.ndarray, length_scale: np.ndarray,
                relative: np.ndarray | None = None) -> Grasp:
     """The grasp in units of ``force_scale`` and ``length_scale`` (batch-shaped), reference point at 0
     (``relative``: ``points - center`` where already computed)."""
+    if grasp.points.ndim == 2:
+        return _normalised_one(grasp, float(force_scale), float(length_scale), relative)
     F = force_scale[..., None]
     L = length_scale[..., None, None]
     with np.errstate(over="ignore"):
         gamma = grasp.torque_scale * length_scale
     if not np.all(np.isfinite(gamma)) or np.any(gamma > MAX_TORQUE_ARM):
-        raise ValueError(f"torque_scale times the largest contact distance from center must be <= {MAX_TORQUE_ARM:g} "
-                         f"(squared in the wrench-space shapes); got {float(np.max(gamma)):.3g}.")
+        _torque_arm_error(float(np.max(gamma)))
     points = (grasp.points - grasp.center[..., None, :] if relative is None else relative) / L
     return grasp._replace(points=points, center=np.zeros(grasp.center.shape), torque_scale=gamma,
                           max_force=grasp.max_force / F, min_force=grasp.min_force / F,
                           torsion=grasp.torsion / length_scale[..., None] if grasp.has_soft_contacts else None)
 
 
-def _rescaled(value: Any, force_scale: np.ndarray) -> Any:
-    """value (batch shape, possibly with trailing axes) times the force scale."""
+def _normalised_one(grasp: Grasp, force_scale: float, length_scale: float, relative: np.ndarray | None) -> Grasp:
+    """:func:`normalised` of one grasp with Python-float scales (the batch path's broadcasting and
+    reductions cost tens of microseconds a call). The scales are powers of two, so multiplying by
+    their reciprocals is the same exact division."""
+    gamma = float(grasp.torque_scale) * length_scale  # a Python float overflows to inf, never raises
+    if not gamma <= MAX_TORQUE_ARM:  # also NaN
+        _torque_arm_error(gamma)
+    per_force, per_length = 1.0 / force_scale, 1.0 / length_scale
+    points = (grasp.points - grasp.center if relative is None else relative) * per_length
+    return grasp._replace(points=points, center=_ORIGIN[grasp.dim], torque_scale=np.asarray(gamma),
+                          max_force=grasp.max_force * per_force, min_force=grasp.min_force * per_force,
+                          torsion=grasp.torsion * per_length if grasp.has_soft_contacts else None)
+
+
+def _torque_arm_error(largest: float) -> None:
+    raise ValueError(f"torque_scale times the largest contact distance from center must be <= {MAX_TORQUE_ARM:g} "
+                     f"(squared in the wrench-space shapes); got {largest:.3g}.")
+
+
+def _readonly_zeros(n: int) -> np.ndarray:
+    zeros = np.zeros(n)
+    zeros.setflags(write=False)
+    return zeros
+
+
+#: The reference point of a normalised grasp, by dimension (shared read-only arrays).
+_ORIGIN = {2: _readonly_zeros(2), 3: _readonly_zeros(3)}
+
+
+def _rescaled(value: Any, force_scale: np.ndarray | float) -> Any:
+    """value (batch shape, possibly with trailing axes) times the force scale (a Python float for
+    one grasp: the cheap path)."""
     value = np.asarray(value)
-    if force_scale.ndim == 0:  # one grasp: a scalar product is the cheap path
-        return value * float(force_scale)
+    if isinstance(force_scale, float):
+        return value * force_scale
     return value * force_scale.reshape(force_scale.shape + (1,) * (value.ndim - force_scale.ndim))
 
 
@@ -179,10 +218,11 @@ def unit_free(force_extras: Iterable[str] = (), scale_options: Callable[[dict, f
                 if options[key] is not given[key] and key in recorded:
                     recorded[key] = show_option(key, given[key])
             extras = dict(result.extras)
+            scale = float(F) if F.ndim == 0 else F
             for key in force_extras:
                 if key in extras:
-                    extras[key] = _rescaled(extras[key], F)
-            return Evaluation(result.force_closure, _rescaled(result.quality, F), result.method, recorded, extras)
+                    extras[key] = _rescaled(extras[key], scale)
+            return Evaluation(result.force_closure, _rescaled(result.quality, scale), result.method, recorded, extras)
 
         return wrapper
 
