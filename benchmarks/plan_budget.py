@@ -1,15 +1,15 @@
-"""Planning within 0.5 s against 30-second searches (issue #6's target), on the bunny and the
-built-in trimesh.creation shapes, 4 fingers, friction 0.5, max force 5 N.
+"""Planning within 0.5 s against 30-second searches, measured by the true stability (issue #19).
 
-For each object: the planner with the default settings and a 0.5 s budget for ``--seeds`` seeds,
-and ``--long-seeds`` 30 s searches in each of three modes (the default; screening by the
-one-ellipsoid model, which finds other basins; and contacts anywhere on the surface, a 12,000-point
-cloud, so that the reference is not limited to the default's contacts near the convex hull).
-Prints each 0.5 s run's best quality over the best quality of all the 30 s searches of that
-object. The target: at least 0.90, with a force-closure grasp. Run alone: the budget is
-wall-clock time, so a busy machine gives fewer rounds.
+Per object (the bunny and the built-in shapes), 4 fingers, friction 0.5, max force 5 N: one
+``--long``-second search per objective (dmin, refined, exact); then ``--seeds`` 0.5-s plans per
+objective. Printed per objective: the exact circular-cone epsilon of each 0.5-s plan's top grasp
+over the best exact epsilon of any grasp the long searches returned (the figure that counts;
+target: median >= 0.97 and every run >= 0.90 on every object), and, labelled, the paper model's
+d_min of that top grasp over the best d_min of the long searches' grasps (what the planner's search
+itself maximises). The compiled kernels are loaded before each budget starts. Run alone: the budget
+is wall-clock time.
 
-    python benchmarks/plan_budget.py [--seeds 10] [--long 30] [--long-seeds 1] [--objects bunny,box]
+    python benchmarks/plan_budget.py [--seeds 10] [--long 30] [--objects bunny,box] [--objectives dmin,refined,exact]
 """
 
 from __future__ import annotations
@@ -23,43 +23,61 @@ from ellipgrasp.mesh import SHAPES, resolve_object
 from ellipgrasp.mesh.planning import plan_grasps
 
 
+def _best_of_long_searches(obj, objectives: list[str], seconds: float) -> tuple[float, float]:
+    """The best exact epsilon and the best d_min of any force-closure grasp returned by one search of
+    ``seconds`` per objective."""
+    best_exact = best_dmin = -np.inf
+    for k, objective in enumerate(objectives):
+        r = plan_grasps(obj, time_budget=seconds, check=False, seed=100 + k, objective=objective)
+        closed = [p for p in r.grasps if p.force_closure]
+        best_exact = max([best_exact] + [p.exact_epsilon for p in closed if p.exact_epsilon is not None])
+        best_dmin = max([best_dmin] + [p.quality for p in closed])
+    return best_exact, best_dmin
+
+
+def _short_runs(obj, objective: str, seeds: int, budget: float) -> tuple[np.ndarray, np.ndarray, list[float]]:
+    """(seeds,) exact epsilon and d_min of each plan's top grasp (0 where not force closure), wall times."""
+    exact, dmin, seconds = [], [], []
+    for seed in range(seeds):
+        start = time.perf_counter()
+        r = plan_grasps(obj, time_budget=budget, check=False, seed=seed, objective=objective)
+        seconds.append(time.perf_counter() - start)
+        top = r.grasps[0]
+        exact.append(top.exact_epsilon if top.force_closure else 0.0)
+        dmin.append(top.quality if top.force_closure else 0.0)
+    return np.array(exact), np.array(dmin), seconds
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--long", type=float, default=30.0, help="seconds of the long searches")
-    parser.add_argument("--long-seeds", type=int, default=1, help="long searches per mode")
+    parser.add_argument("--long", type=float, default=30.0, help="seconds of each reference search")
     parser.add_argument("--budget", type=float, default=0.5)
     parser.add_argument("--objects", default="bunny," + ",".join(SHAPES))
+    parser.add_argument("--objectives", default="dmin,refined,exact")
     args = parser.parse_args()
-    worst = np.inf
+    objectives = args.objectives.split(",")
+    pooled: dict[str, list[float]] = {o: [] for o in objectives}
     for name in args.objects.split(","):
         obj = resolve_object(name)
-        plan_grasps(obj, time_budget=0.1, check=False)  # load the compiled kernels once
-        long_runs = [dict(seed=100 + s) for s in range(args.long_seeds)]
-        long_runs += [dict(seed=200 + s, screen="single") for s in range(args.long_seeds)]
-        long_runs += [dict(seed=300 + s, reach=None, cloud_size=12000) for s in range(args.long_seeds)]
-        best_long, long_text = -np.inf, []
-        for options in long_runs:
-            r = plan_grasps(obj, time_budget=args.long, check=False, **options)
-            best_long = max(best_long, r.grasps[0].quality)
-            long_text.append(f"{r.grasps[0].quality:.4f} ({r.rounds} rounds, {r.settings['restarts']} restarts"
-                             f"{', screened' if 'screen' in options else ''}"
-                             f"{', anywhere' if 'reach' in options else ''})")
-        short, seconds, fc = [], [], []
-        for seed in range(args.seeds):
-            t0 = time.perf_counter()
-            r = plan_grasps(obj, time_budget=args.budget, check=False, seed=seed)
-            seconds.append(time.perf_counter() - t0)
-            short.append(r.grasps[0].quality)
-            fc.append(r.grasps[0].force_closure)
-        ratio = np.array(short) / best_long
-        worst = min(worst, float(ratio.min()))
-        print(f"{name}: best of {args.long:.0f} s searches {best_long:.4f} [{'; '.join(long_text)}]")
-        print(f"  {args.budget} s runs ({args.seeds} seeds): wall {min(seconds):.3f}-{max(seconds):.3f} s, "
-              f"all force closure {all(fc)}, best quality {min(short):.4f}-{max(short):.4f}, ratio "
-              f"{ratio.min():.3f}-{ratio.max():.3f} (median {np.median(ratio):.3f}); "
-              f"runs at or above 0.90: {int(np.sum(ratio >= 0.9))}/{args.seeds}", flush=True)
-    print(f"worst ratio over all objects: {worst:.3f} (target 0.90: {'met' if worst >= 0.9 else 'missed'})")
+        for objective in objectives:
+            plan_grasps(obj, time_budget=0.1, check=False, objective=objective)  # load every kernel once
+        best_exact, best_dmin = _best_of_long_searches(obj, objectives, args.long)
+        print(f"{name}: best of the {args.long:.0f}-s searches' grasps: exact epsilon {best_exact:.4f}, "
+              f"d_min {best_dmin:.4f}", flush=True)
+        for objective in objectives:
+            exact, dmin, seconds = _short_runs(obj, objective, args.seeds, args.budget)
+            ratio, dmin_ratio = exact / best_exact, dmin / best_dmin
+            pooled[objective] += list(ratio)
+            print(f"  {objective:>7}: exact epsilon / best {ratio.min():.3f}-{ratio.max():.3f} "
+                  f"(median {np.median(ratio):.3f}), runs >= 0.90: {int(np.sum(ratio >= 0.9))}/{args.seeds}; "
+                  f"[d_min / best d_min: median {np.median(dmin_ratio):.3f}, worst {dmin_ratio.min():.3f}]; "
+                  f"wall {min(seconds):.2f}-{max(seconds):.2f} s (with the exact epsilons of the returned grasps)",
+                  flush=True)
+    for objective in objectives:
+        r = np.array(pooled[objective])
+        print(f"{objective}: exact epsilon ratio median {np.median(r):.3f}, worst {r.min():.3f} over every object "
+              f"and seed (target: median >= 0.97 and every run >= 0.90 on every object)")
     return 0
 
 

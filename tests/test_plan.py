@@ -1,15 +1,18 @@
 """Grasp planning on meshes: results are real grasps of the mesh, scored as evaluate() scores them,
 and as good as a known symmetric optimum on a sphere."""
 
+import itertools
 import json
 
 import numpy as np
 import pytest
+import trimesh
 
 from ellipgrasp import Grasp, evaluate
 from ellipgrasp.cli import main
 from ellipgrasp.mesh import resolve_object
 from ellipgrasp.mesh.cloud import SurfaceCloud, antipodal_partners, hull_depth
+from ellipgrasp.mesh.objects import mesh_object
 from ellipgrasp.mesh.planning import plan_grasps
 
 
@@ -47,6 +50,73 @@ def test_planner_reaches_the_tetrahedral_grasp_of_a_sphere():
     reference = float(evaluate(tetra).quality)
     best = plan_grasps(obj, fingers=4, top=1, rounds=10, seed=2, check=False).grasps[0].quality
     assert 0.95 * reference <= best <= 1.01 * reference
+
+
+def test_planner_reaches_the_closed_form_exact_epsilon_of_the_tetrahedral_grasp():
+    """Four fingers on a sphere of radius R with torque scale 1/R (friction mu >= 1/(2 sqrt 2), max
+    force F): the regular tetrahedron's exact epsilon is 4 mu F / sqrt(3). Derivation: for a unit
+    wrench direction u = (a, b) contact i sees v_i = a + b x t_i (gamma R = 1) and adds
+    F max(0, v_i.n_i + mu |tangential part of v_i|). Take the rotation about the edge through contacts 1
+    and 2 (a = -b x t_1, |b|^2 = 3/4): v_1 = v_2 = 0, contacts 3 and 4 move with tangential speed
+    4 |b| / 3 = 2 / sqrt(3) and normal parts -+1/sqrt(6) that cancel in the sum, so
+    h(u) = 2 mu F (2 / sqrt 3). The planner's best grasp (fixed rounds) comes within 1 % of it."""
+    obj = mesh_object(trimesh.creation.icosphere(subdivisions=5, radius=0.05), "fine sphere")
+    assert obj.torque_scale == pytest.approx(20.0)
+    closed_form = 4 * 0.5 * 5.0 / np.sqrt(3.0)
+    t = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3.0)
+    tetra = Grasp(0.05 * t, -t, 0.5, 5.0, torque_scale=20.0)
+    assert float(evaluate(tetra, "exact").quality) == pytest.approx(closed_form, rel=1e-6)  # no lower direction found
+    planned = plan_grasps(obj, fingers=4, top=1, rounds=10, seed=0, check=False).grasps[0]
+    assert 0.99 * closed_form <= planned.exact_epsilon <= 1.01 * closed_form
+    assert planned.exact_epsilon == pytest.approx(float(evaluate(planned.grasp, "exact").quality), rel=1e-9)
+
+
+def _box_grid_best(obj, share: float, friction: float = 0.5, max_force: float = 5.0) -> float:
+    """The largest exact epsilon of any 4-contact grasp on a grid of face points of the box ``obj``
+    (3 x 3 points a face, at 0 and +-``share`` of the half extents, face normals), by branch and
+    bound: every tuple's support function, summed over its contacts from a per-point table, at 1,500
+    random unit wrench directions and the 12 axis directions is an upper bound of its epsilon (the
+    support function in any direction is); tuples go to ``method="exact"`` in the order of their
+    bounds until the best exact epsilon found beats the next bound."""
+    half, gamma = obj.mesh.extents / 2.0, obj.torque_scale
+    points, normals = [], []
+    for axis in range(3):
+        u, v = [k for k in range(3) if k != axis]
+        for sign in (-1.0, 1.0):
+            for a in (-share, 0.0, share):
+                for b in (-share, 0.0, share):
+                    p = np.zeros(3)
+                    p[axis], p[u], p[v] = sign * half[axis], a * half[u], b * half[v]
+                    points.append(p)
+                    normals.append(-sign * np.eye(3)[axis])
+    points, normals = np.array(points), np.array(normals)
+    rng = np.random.default_rng(0)
+    directions = rng.normal(size=(1500, 6))
+    directions = np.vstack([directions / np.linalg.norm(directions, axis=1, keepdims=True), np.eye(6), -np.eye(6)])
+    v = directions[None, :, :3] + gamma * np.cross(directions[None, :, 3:], points[:, None])  # u . wrench(f) = f . v
+    normal = np.einsum("nuk,nk->nu", v, normals)
+    tangential = np.linalg.norm(v - normal[..., None] * normals[:, None], axis=-1)
+    support = max_force * np.maximum(0.0, normal + friction * tangential)  # (points, directions)
+    tuples = np.array(list(itertools.combinations(range(len(points)), 4)))
+    bound = np.concatenate([np.min(sum(support[t[:, i]] for i in range(4)), axis=1)
+                            for t in np.array_split(tuples, 40)])
+    order, best, k = np.argsort(-bound), -np.inf, 0
+    while k < len(order) and bound[order[k]] > best:
+        chunk = tuples[order[k:k + 16]]
+        ev = evaluate(Grasp(points[chunk], normals[chunk], friction, max_force, torque_scale=gamma, center=obj.center),
+                      "exact")
+        best = max(best, float(np.max(np.where(ev.force_closure, ev.quality, -np.inf))))
+        k += 16
+    return best
+
+
+def test_planner_reaches_the_best_grasp_of_a_brute_force_grid_on_the_box():
+    """The box (6 x 4 x 10 cm): the planner's top grasp (fixed rounds) is within 5 % of the most
+    stable grasp of a coarse grid of face points, by the exact epsilon."""
+    obj = resolve_object("box")
+    grid_best = _box_grid_best(obj, 0.75)
+    planned = plan_grasps(obj, fingers=4, top=1, rounds=10, seed=0, check=False).grasps[0]
+    assert planned.force_closure and planned.exact_epsilon >= 0.95 * grid_best
 
 
 def test_antipodal_partners_lie_in_both_cones():
@@ -199,6 +269,23 @@ def test_an_objective_reranks_the_same_search_and_never_loses_to_d_min(objective
         assert planned.exact_epsilon == pytest.approx(float(evaluate(planned.grasp, "exact").quality), rel=1e-9)
 
 
-def test_objective_is_an_option_of_fingertips(capsys):
-    assert main(["plan", "box", "--gripper", "parallel", "--objective", "exact", "--rounds", "1"]) == 2
-    assert "--objective is an option of --gripper fingertips" in capsys.readouterr().err
+@pytest.mark.parametrize("objective, quality", [("exact", lambda g: evaluate(g, "exact").quality),
+                                                ("refined", lambda g: evaluate(g, refine=True).refined_quality)])
+def test_the_jaw_planner_reranks_by_the_objective_too(objective, quality):
+    """Parallel jaws with soft pads: the same law as for fingertips (fixed rounds, same search)."""
+    from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps
+
+    obj = resolve_object("cylinder")
+    common = dict(max_width=0.1, torsion=0.005, top=3, rounds=2, batch=512, seed=4, check=False)
+    by_dmin = plan_jaw_grasps(obj, objective="dmin", **common)
+    by_objective = plan_jaw_grasps(obj, objective=objective, **common)
+    assert by_objective.settings["objective"] == objective
+    assert float(quality(by_objective.grasps[0].grasp)) >= float(quality(by_dmin.grasps[0].grasp)) - 1e-9
+    ranked = [float(quality(p.grasp)) for p in by_objective.grasps]
+    assert ranked == sorted(ranked, reverse=True)
+    assert all(p.grasp.has_soft_contacts for p in by_objective.grasps)
+    with pytest.raises(ValueError, match="objective must be one of"):
+        plan_jaw_grasps(obj, objective="epsilon", **common)
+    assert main(["plan", "box", "--gripper", "parallel", "--objective", "magic"]) == 2  # argparse's choices
+
+

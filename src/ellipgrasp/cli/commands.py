@@ -186,15 +186,15 @@ def _plan(obj, args: argparse.Namespace, plan_grasps):
     if args.gripper == "parallel":
         from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps
 
-        given = [flag for flag, value in (("--fingers", args.fingers), ("--reach", args.reach),
-                                           ("--objective", args.objective)) if value is not None]
+        given = [flag for flag, value in (("--fingers", args.fingers), ("--reach", args.reach)) if value is not None]
         if given or args.anywhere:
             raise ValueError(f"{(given or ['--anywhere'])[0]} is an option of --gripper fingertips; a parallel jaw has "
                              "two pads where it closes (set --max-width and --pad-torsion).")
         width = float(np.max(obj.mesh.extents)) if args.max_width is None else args.max_width
         return plan_jaw_grasps(obj, max_width=width, torsion=torsion, friction=args.friction,
                                max_force=args.max_force, top=args.top, time_budget=args.time_budget, rounds=args.rounds,
-                               cone=args.cone, check=not args.no_check, sides=args.sides, seed=args.seed)
+                               cone=args.cone, check=not args.no_check, sides=args.sides, seed=args.seed,
+                               objective=args.objective or "refined")
     given = [flag for flag, value in (("--max-width", args.max_width), ("--pad-torsion", args.pad_torsion_given))
              if value is not None]
     if given:

@@ -177,7 +177,7 @@ def _plan_parser(plan: argparse.ArgumentParser) -> None:
     plan.add_argument("--rounds", type=_COUNT, default=None,
                       help="exactly this many refinement rounds instead of the time budget (reproducible)")
     plan.add_argument("--objective", choices=("dmin", "refined", "exact"), default=None,
-                      help="what the best candidates are ranked by after the d_min search (fingertips; default refined)")
+                      help="what the best candidates are ranked by after the d_min search (default refined)")
     plan.add_argument("--seed", type=_SEED, default=0)
     plan.add_argument("--format", choices=["table", "json"], default="table")
     plan.set_defaults(run=commands.plan_command)

@@ -12,6 +12,7 @@ import numpy as np
 from ellipgrasp._validate import require_bool, require_positive_float, require_positive_int, require_seed
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh.jaws import JawGrasps, close_jaws, parallel_jaw_grasps
+from ellipgrasp.mesh.objectives import OBJECTIVES, objective_values, seconds_per_grasp
 from ellipgrasp.mesh.objects import MeshObject
 from ellipgrasp.mesh.planning import PlannedGrasp, PlanResult
 from ellipgrasp.mesh.search import niches
@@ -30,7 +31,10 @@ class JawOptions:
     rounds : exactly this many rounds instead (machine-independent). batch : new closings per
     round; parents, children : closings refined per round and tilted / shifted copies of each.
     cone : the ellipsoid cone model scored with. check, sides : the polyhedral epsilon of the
-    returned grasps. seed : the random stream.
+    returned grasps. seed : the random stream. objective, rerank : as for
+    :class:`~ellipgrasp.mesh.planning.PlanOptions`: the search scores by d_min, then its ``rerank``
+    best distinct closings are ranked by ``objective`` (``"dmin"``, ``"refined"``, ``"exact"``) and
+    the top grasps picked by it; the search leaves that stage its time.
     """
 
     max_width: float
@@ -47,6 +51,8 @@ class JawOptions:
     check: bool = True
     sides: int = 6
     seed: int | None = 0
+    objective: str = "refined"
+    rerank: int = 32
 
     def __post_init__(self) -> None:
         checked = {"max_width": require_positive_float(self.max_width, "max_width", "length"),
@@ -58,7 +64,10 @@ class JawOptions:
                    "batch": require_positive_int(self.batch, "batch", minimum=64),
                    "parents": require_positive_int(self.parents, "parents"),
                    "children": require_positive_int(self.children, "children"),
-                   "check": require_bool(self.check, "check"), "seed": require_seed(self.seed, allow_none=True)}
+                   "check": require_bool(self.check, "check"), "seed": require_seed(self.seed, allow_none=True),
+                   "rerank": require_positive_int(self.rerank, "rerank")}
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {', '.join(repr(o) for o in OBJECTIVES)}; got {self.objective!r}.")
         if not (np.isfinite(self.torsion) and self.torsion >= 0.0):
             raise ValueError(f"torsion must be a finite number >= 0 (length units); got {self.torsion!r}.")
         for name, value in checked.items():
@@ -108,6 +117,17 @@ def _best(jaws: JawGrasps, values: np.ndarray, keep: int, radius: float) -> np.n
     return order[niches(jaws.grasp.points[order], keep, radius)]
 
 
+def _ranked(pool: JawGrasps, values: np.ndarray, opts: JawOptions, rerank: int, radius: float) -> np.ndarray:
+    """Indices of the ``top`` returned closings: the best distinct ones by d_min, the first
+    ``rerank`` of them reordered by the objective (stable: ties keep the d_min order)."""
+    order = _best(pool, values, max(rerank, opts.top), radius)
+    if opts.objective == "dmin" or not len(order):
+        return order[:opts.top]
+    head = order[:rerank]
+    ranking = np.argsort(-objective_values(pool[head].grasp, opts.objective, opts.cone), kind="stable")
+    return np.concatenate([head[ranking], order[rerank:]])[:opts.top]
+
+
 def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settings) -> PlanResult:
     """The best ``top`` parallel-jaw grasps of ``obj`` (soft pads) found within ``time_budget``
     seconds, or in exactly ``rounds`` rounds. Each round scores ``batch`` new closings and
@@ -121,11 +141,15 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
     opts = JawOptions(**settings) if options is None else replace(options, **settings)
     rng = np.random.default_rng(opts.seed)
     radius = 0.05 * float(np.max(obj.mesh.extents))
-    evaluate_ellipsoid(parallel_jaw_grasps(obj, 64, opts.max_width, seed=0).grasp, opts.cone, early_rejection=True)
-    start = time.perf_counter()
+    probe = parallel_jaw_grasps(obj, 64, opts.max_width, opts.friction, opts.max_force, opts.torsion, seed=0).grasp
+    evaluate_ellipsoid(probe, opts.cone, early_rejection=True)  # load the compiled kernels
+    per_grasp = seconds_per_grasp(probe[:8], opts.objective, opts.cone) if probe.size else 0.0
+    rerank = opts.rerank if per_grasp == 0.0 else max(1, min(opts.rerank, int(0.5 * opts.time_budget / (1.5 * per_grasp))))
+    start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
+    end = start + opts.time_budget - 1.5 * per_grasp * rerank  # the objective's stage gets its time
     pool = parallel_jaw_grasps(obj, opts.batch, opts.max_width, opts.friction, opts.max_force, opts.torsion, rng)
     values, done, scored, last = _score(pool, opts.cone), 0, opts.batch, 0.0
-    while (done < opts.rounds) if opts.rounds is not None else (time.perf_counter() + 1.5 * last < start + opts.time_budget):
+    while (done < opts.rounds) if opts.rounds is not None else (time.perf_counter() + 1.5 * last < end):
         now = time.perf_counter()
         keep = _best(pool, values, opts.parents, radius)
         parts, part_values = [pool[keep]], [values[keep]]
@@ -139,7 +163,7 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
         pool, values = _concat(parts), np.concatenate(part_values)
         done += 1
         last = time.perf_counter() - now
-    chosen = pool[_best(pool, values, opts.top, radius)]
+    chosen = pool[_ranked(pool, values, opts, rerank, radius)]
     final = evaluate_ellipsoid(chosen.grasp, opts.cone)
     seconds = time.perf_counter() - start
     check_start = time.perf_counter()
@@ -155,5 +179,6 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
     settings_out = {"gripper": "parallel", "max_width": opts.max_width, "torsion": opts.torsion,
                     "friction": opts.friction, "max_force": opts.max_force, "top": opts.top,
                     "time_budget": opts.time_budget, "fixed_rounds": opts.rounds, "cone": opts.cone, "seed": opts.seed,
-                    "sides": opts.sides, "restarts": 0, "kernel_load_seconds": 0.0}
+                    "sides": opts.sides, "restarts": 0, "kernel_load_seconds": 0.0,
+                    "objective": opts.objective, "rerank": rerank}
     return PlanResult(planned, scored, done, seconds, check_seconds, settings_out)

@@ -123,7 +123,7 @@ class PlanOptions:
     objective, rerank : the search scores by d_min; then its ``rerank`` best distinct candidates
         are scored by ``objective`` (``"dmin"``, ``"refined"``: the ellipsoid method's refined
         quality, the default: its 0.5-s plans' top grasps were the most stable by the exact
-        epsilon, benchmarks/plan_truth.py; ``"exact"``: the exact epsilon;
+        epsilon, benchmarks/plan_budget.py; ``"exact"``: the exact epsilon;
         :mod:`ellipgrasp.mesh.objectives`) and the top grasps picked by it. The search leaves that
         stage its time (fewer candidates where it would take over half the budget). Every returned
         grasp carries its exact epsilon.
