@@ -289,3 +289,24 @@ def test_the_jaw_planner_reranks_by_the_objective_too(objective, quality):
     assert main(["plan", "box", "--gripper", "parallel", "--objective", "magic"]) == 2  # argparse's choices
 
 
+
+
+def test_opposed_candidates_alternate_between_opposite_sides_and_spread_out():
+    """On the box nearly every contact after the first faces the first one's normal or its opposite
+    (alternately: odd contacts the opposite side), and same-side contacts lie farther apart than two
+    random points of the same face do."""
+    from ellipgrasp.mesh.search import opposed
+
+    rng = np.random.default_rng(5)
+    cloud = SurfaceCloud(resolve_object("box"), 3000, rng)
+    tuples = opposed(cloud, 2000, 4, rng)
+    n = cloud.normals[tuples]  # (2000, 4, 3)
+    facing = np.einsum("bkd,bd->bk", n, n[:, 0])
+    assert np.mean(facing[:, [1, 3]] <= -0.9) > 0.9 and np.mean(facing[:, 2] >= 0.9) > 0.9
+    same = facing[:, 2] >= 0.9
+    p = cloud.points[tuples]
+    spread = np.linalg.norm(p[same, 2] - p[same, 0], axis=1).mean()
+    first = tuples[same, 0]
+    partner = np.array([rng.choice(np.flatnonzero(cloud.normals @ cloud.normals[i] >= 0.9)) for i in first[:300]])
+    random_gap = np.linalg.norm(cloud.points[partner] - cloud.points[first[:300]], axis=1).mean()
+    assert spread > 1.15 * random_gap  # farthest of the qualifying samples: 1.33 here; any one of them: about 1

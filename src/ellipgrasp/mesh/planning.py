@@ -2,16 +2,17 @@
 refinement that moves contacts over the surface to raise d_min, within a time budget.
 
 The surface is represented by a cloud of area-weighted points with interpolated inward normals
-(:func:`ellipgrasp.mesh.sampling.surface_contacts`) in a k-d tree, by default only those within 1 % of
-the object's size of its convex hull (where fingertips reach, and where every contact of the best
+(:func:`ellipgrasp.mesh.sampling.surface_contacts`) in a k-d tree, by default only those within 1 %
+of the object's size of its convex hull (where fingertips reach, and where every contact of the best
 bunny grasps found lies: contacts far out have long lever arms); a grasp is m indices into the
-cloud. Candidates are random m-tuples, antipodal-style tuples (pairs whose
-normals oppose within the friction cone) and balanced tuples (the last contact's normal wrench
-nearly cancels the others'). Refinement is a population search: the best distinct
-grasps each spawn children that move one or two contacts by random steps of many sizes (snapped to
-the cloud) or move one contact anywhere and another to balance the rest, scored in one batch per
-round by the early-rejection kernel (:func:`ellipgrasp.methods.compiled.screening_scores`), so a
-non-force-closure grasp climbs by its rejection margin and a force-closure one by its d_min.
+cloud. Candidates are random m-tuples, antipodal-style tuples (pairs whose normals oppose within the
+friction cone), balanced tuples (the last contact's normal wrench nearly cancels the others') and
+opposed tuples (contacts spread over two opposite sides). Refinement is a population search: the
+best distinct grasps each spawn children that move one or two contacts by random steps of many sizes
+(snapped to the cloud) or move one contact anywhere and another to balance the rest, scored in one
+batch per round by the early-rejection kernel
+(:func:`ellipgrasp.methods.compiled.screening_scores`), so a non-force-closure grasp climbs by its
+rejection margin and a force-closure one by its d_min.
 """
 
 from __future__ import annotations

@@ -15,18 +15,43 @@ from ellipgrasp.methods.compiled import screening_scores
 
 
 def initial_tuples(cloud: SurfaceCloud, pairs: np.ndarray, fingers: int, count: int, rng: np.random.Generator) -> np.ndarray:
-    """(count, fingers) index tuples, a third each: random; built from antipodal pairs (when the
-    cloud has at least 8); and balanced, whose last contact is the cloud point with the unit normal
+    """(count, fingers) index tuples, a quarter each: random; built from antipodal pairs (when the
+    cloud has at least 8); balanced, whose last contact is the cloud point with the unit normal
     wrench nearest minus the sum of the others' (normal forces that nearly cancel, in force and in
-    torque, put the origin near the centre of the GWS ellipsoids)."""
+    torque, put the origin near the centre of the GWS ellipsoids); and opposed (:func:`opposed`)."""
     tuples = rng.integers(0, len(cloud), size=(count, fingers))
-    third = count // 3
+    quarter = count // 4
     if len(pairs) >= 8:
         need = fingers // 2
-        chosen = pairs[rng.integers(0, len(pairs), size=(2 * third, need))].reshape(2 * third, 2 * need)
-        tuples[third:3 * third, :2 * need] = chosen
-    tuples[2 * third:3 * third] = balanced(cloud, tuples[2 * third:3 * third], np.full(third, fingers - 1))
+        chosen = pairs[rng.integers(0, len(pairs), size=(quarter, need))].reshape(quarter, 2 * need)
+        tuples[quarter:2 * quarter, :2 * need] = chosen
+    balanced_rows = slice(2 * quarter, 3 * quarter)
+    tuples[balanced_rows] = balanced(cloud, tuples[balanced_rows], np.full(quarter, fingers - 1))
+    tuples[3 * quarter:] = opposed(cloud, count - 3 * quarter, fingers, rng)
     return tuples
+
+
+def opposed(cloud: SurfaceCloud, count: int, fingers: int, rng: np.random.Generator, samples: int = 16,
+            cos_limit: float = 0.9) -> np.ndarray:
+    """(count, fingers) index tuples whose contacts sit on two opposite sides, spread out: a random
+    cloud point fixes a direction n; the others are drawn, alternately, among ``samples`` random
+    cloud points whose normals lie within ``cos_limit`` of n or of -n, each the one farthest from the
+    contacts chosen so far (a random point where no sample qualifies). Squeezing across a side with
+    the contacts near its corners (a box's best grasps) is a basin random and antipodal candidates
+    rarely reach."""
+    out = np.empty((count, fingers), dtype=np.intp)
+    out[:, 0] = rng.integers(0, len(cloud), size=count)
+    direction = cloud.normals[out[:, 0]]
+    rows = np.arange(count)
+    for k in range(1, fingers):
+        side = -1.0 if k % 2 else 1.0  # alternate: opposite side, same side, ...
+        draw = rng.integers(0, len(cloud), size=(count, samples))
+        facing = np.einsum("bsd,bd->bs", cloud.normals[draw], side * direction) >= cos_limit
+        chosen = cloud.points[out[:, :k]]  # (count, k, 3)
+        gaps = np.linalg.norm(cloud.points[draw][:, :, None] - chosen[:, None], axis=-1).min(axis=2)
+        pick = np.argmax(np.where(facing, gaps, -1.0), axis=1)
+        out[:, k] = np.where(facing.any(axis=1), draw[rows, pick], draw[:, 0])
+    return out
 
 
 def balanced(cloud: SurfaceCloud, tuples: np.ndarray, which: np.ndarray) -> np.ndarray:
