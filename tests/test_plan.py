@@ -262,9 +262,10 @@ def test_an_objective_reranks_the_same_search_and_never_loses_to_d_min(objective
     by_dmin = plan_grasps(obj, fingers=4, top=3, rounds=4, seed=3, check=False, objective="dmin")
     by_objective = plan_grasps(obj, fingers=4, top=3, rounds=4, seed=3, check=False, objective=objective)
     assert by_objective.settings["objective"] == objective and by_objective.settings["rerank"] >= 1
-    assert float(quality(by_objective.grasps[0].grasp)) >= float(quality(by_dmin.grasps[0].grasp)) - 1e-9
-    ranked = [float(quality(p.grasp)) for p in by_objective.grasps]
-    assert ranked == sorted(ranked, reverse=True)  # listed by the objective
+    chosen = [float(quality(p.grasp)) for p in by_objective.grasps]
+    assert max(chosen) >= float(quality(by_dmin.grasps[0].grasp)) - 1e-9  # the d_min top was a candidate
+    listed = [p.exact_epsilon for p in by_objective.grasps]
+    assert listed == sorted(listed, reverse=True)  # listed by the exact epsilon (exact: its own objective)
     for planned in by_dmin.grasps + by_objective.grasps:  # every returned grasp carries its exact epsilon
         assert planned.exact_epsilon == pytest.approx(float(evaluate(planned.grasp, "exact").quality), rel=1e-9)
 
@@ -280,9 +281,10 @@ def test_the_jaw_planner_reranks_by_the_objective_too(objective, quality):
     by_dmin = plan_jaw_grasps(obj, objective="dmin", **common)
     by_objective = plan_jaw_grasps(obj, objective=objective, **common)
     assert by_objective.settings["objective"] == objective
-    assert float(quality(by_objective.grasps[0].grasp)) >= float(quality(by_dmin.grasps[0].grasp)) - 1e-9
-    ranked = [float(quality(p.grasp)) for p in by_objective.grasps]
-    assert ranked == sorted(ranked, reverse=True)
+    chosen = [float(quality(p.grasp)) for p in by_objective.grasps]
+    assert max(chosen) >= float(quality(by_dmin.grasps[0].grasp)) - 1e-9
+    listed = [p.exact_epsilon for p in by_objective.grasps]
+    assert listed == sorted(listed, reverse=True)  # listed by the exact epsilon
     assert all(p.grasp.has_soft_contacts for p in by_objective.grasps)
     with pytest.raises(ValueError, match="objective must be one of"):
         plan_jaw_grasps(obj, objective="epsilon", **common)

@@ -34,7 +34,8 @@ class JawOptions:
     returned grasps. seed : the random stream. objective, rerank : as for
     :class:`~ellipgrasp.mesh.planning.PlanOptions`: the search scores by d_min, then its ``rerank``
     best distinct closings are ranked by ``objective`` (``"dmin"``, ``"refined"``, ``"exact"``) and
-    the top grasps picked by it; the search leaves that stage its time.
+    the top grasps picked by it (with ``"refined"``, then listed by their exact epsilon); the search
+    leaves those stages their time.
     """
 
     max_width: float
@@ -144,9 +145,10 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
     probe = parallel_jaw_grasps(obj, 64, opts.max_width, opts.friction, opts.max_force, opts.torsion, seed=0).grasp
     evaluate_ellipsoid(probe, opts.cone, early_rejection=True)  # load the compiled kernels
     per_grasp = seconds_per_grasp(probe[:8], opts.objective, opts.cone) if probe.size else 0.0
+    exact_per_grasp = seconds_per_grasp(probe[:4], "exact") if probe.size and opts.objective == "refined" else 0.0
     rerank = opts.rerank if per_grasp == 0.0 else max(1, min(opts.rerank, int(0.5 * opts.time_budget / (1.5 * per_grasp))))
     start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
-    end = start + opts.time_budget - 1.5 * per_grasp * rerank  # the objective's stage gets its time
+    end = start + opts.time_budget - 1.5 * (per_grasp * rerank + exact_per_grasp * opts.top)  # the last stages' time
     pool = parallel_jaw_grasps(obj, opts.batch, opts.max_width, opts.friction, opts.max_force, opts.torsion, rng)
     values, done, scored, last = _score(pool, opts.cone), 0, opts.batch, 0.0
     while (done < opts.rounds) if opts.rounds is not None else (time.perf_counter() + 1.5 * last < end):
@@ -165,12 +167,15 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
         last = time.perf_counter() - now
     chosen = pool[_ranked(pool, values, opts, rerank, radius)]
     final = evaluate_ellipsoid(chosen.grasp, opts.cone)
+    exact = evaluate_exact(chosen.grasp).quality  # the true stability of every returned grasp
+    if opts.objective == "refined":  # chosen by the refined quality, listed by the exact epsilon
+        order = np.argsort(-np.where(final.force_closure, exact, -np.inf), kind="stable")
+        chosen, final, exact = chosen[order], final[order], exact[order]
     seconds = time.perf_counter() - start
     check_start = time.perf_counter()
     epsilons = (list(np.asarray(evaluate_polyhedral(chosen.grasp, sides=opts.sides).quality, dtype=float)) if opts.check
                 else [None] * chosen.size)
     check_seconds = time.perf_counter() - check_start if opts.check else 0.0
-    exact = evaluate_exact(chosen.grasp).quality  # the true stability of every returned grasp
     planned = [PlannedGrasp(chosen.grasp[k], bool(final.force_closure[k]), float(final.quality[k]), epsilons[k],
                             {"center": chosen.center[k].tolist(), "axis": chosen.axis[k].tolist(),
                              "width": float(chosen.width[k]), "approach": chosen.approach[k].tolist(),

@@ -71,10 +71,12 @@ class PlanResult:
     settings: dict = field(default_factory=dict)
 
 
-def _load_kernels(fingers: int, cones: list, objective: str = "dmin") -> float:
+def _load_kernels(fingers: int, cones: list, objective: str = "dmin") -> tuple[float, float]:
     """Run the early-rejection kernels once on small and parallel-sized batches (a fresh process
     loads them from numba's cache, 0.3-0.5 s, or compiles them), so the search budget is search;
-    returns the objective's seconds per grasp (measured on 8 grasps, its kernels loaded)."""
+    returns the objective's seconds per grasp (measured on 8 grasps, its kernels loaded) and, for
+    ``"refined"`` (whose returned grasps are then listed by their exact epsilon), the exact
+    method's (on 4 grasps; else 0)."""
     rng = np.random.default_rng(0)
     for size in (1, 512):
         p = rng.normal(size=(size, fingers, 3))
@@ -82,7 +84,8 @@ def _load_kernels(fingers: int, cones: list, objective: str = "dmin") -> float:
         g = Grasp(p, -p, 0.5, 1.0)
         for model in cones:
             evaluate_ellipsoid(g, model, early_rejection=True)
-    return seconds_per_grasp(g[:8], objective, cones[0] if isinstance(cones[0], str) else "paper")
+    cone = cones[0] if isinstance(cones[0], str) else "paper"
+    return seconds_per_grasp(g[:8], objective, cone), seconds_per_grasp(g[:4], "exact") if objective == "refined" else 0.0
 
 
 #: Seconds the search leaves of the budget for picking and evaluating the top grasps (about 3 ms).
@@ -127,7 +130,9 @@ class PlanOptions:
         epsilon, benchmarks/plan_budget.py; ``"exact"``: the exact epsilon;
         :mod:`ellipgrasp.mesh.objectives`) and the top grasps picked by it. The search leaves that
         stage its time (fewer candidates where it would take over half the budget). Every returned
-        grasp carries its exact epsilon.
+        grasp carries its exact epsilon; with ``"refined"`` the returned grasps are listed by it
+        (the budget includes those exact epsilons: the best of five by the true stability came
+        within 0.97 of the best known on the box and the bunny where the refined top grasp did not).
     """
 
     fingers: int = 4
@@ -209,7 +214,8 @@ def plan_grasps(obj: MeshObject, options: PlanOptions | None = None, **settings:
     extent = float(np.max(obj.mesh.extents))
     min_distance = 0.05 * extent if opts.min_distance is None else float(opts.min_distance)
     warm = time.perf_counter()
-    per_grasp = _load_kernels(opts.fingers, [c for c in (opts.cone, opts.screen) if c is not None], opts.objective)
+    per_grasp, exact_per_grasp = _load_kernels(opts.fingers, [c for c in (opts.cone, opts.screen) if c is not None],
+                                               opts.objective)
     # the second stage's candidates and time: at most half the budget
     rerank = opts.rerank if per_grasp == 0.0 else max(1, min(opts.rerank, int(0.5 * opts.time_budget / (1.5 * per_grasp))))
     start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
@@ -225,12 +231,16 @@ def plan_grasps(obj: MeshObject, options: PlanOptions | None = None, **settings:
     screen = Scorer(obj, cloud, opts.friction, opts.max_force, opts.screen, min_distance) if opts.screen else score
     search = Search(cloud, pairs, opts.fingers, extent, rng, opts.population, opts.children, opts.fresh_candidates,
                     min_distance)
-    tuples, values = _run_search(opts, search, score, screen, start, 1.5 * per_grasp * rerank)
+    reserve = 1.5 * per_grasp * rerank + 1.5 * exact_per_grasp * opts.top  # the stages after the search
+    tuples, values = _run_search(opts, search, score, screen, start, reserve)
     picked, ranked = _pick(opts, score, tuples, values, rerank, min_distance)
     chosen = score.grasps(tuples[picked])  # batch (len(picked),)
     final = evaluate_ellipsoid(chosen, opts.cone)
-    seconds = time.perf_counter() - start
     exact = ranked if ranked is not None else evaluate_exact(chosen).quality  # every grasp's true stability
+    if opts.objective == "refined":  # chosen by the refined quality, listed by the exact epsilon
+        order = np.argsort(-np.where(final.force_closure, exact, -np.inf), kind="stable")
+        chosen, final, exact = chosen[order], final[order], exact[order]
+    seconds = time.perf_counter() - start
     check_start = time.perf_counter()
     epsilons = (list(np.asarray(evaluate_polyhedral(chosen, sides=opts.sides).quality, dtype=float)) if opts.check
                 else [None] * len(picked))
