@@ -114,8 +114,8 @@ def test_planner_reaches_the_best_grasp_of_a_brute_force_grid_on_the_box():
     """The box (6 x 4 x 10 cm): the planner's top grasp (fixed rounds) is within 5 % of the most
     stable grasp of a coarse grid of face points, by the exact epsilon."""
     obj = resolve_object("box")
-    grid_best = _box_grid_best(obj, 0.75)
-    planned = plan_grasps(obj, fingers=4, top=1, rounds=10, seed=0, check=False).grasps[0]
+    grid_best = _box_grid_best(obj, 0.9)  # 4.446: near the corners, where the box's best grasps are
+    planned = plan_grasps(obj, fingers=4, rounds=10, seed=0, check=False).grasps[0]
     assert planned.force_closure and planned.exact_epsilon >= 0.95 * grid_best
 
 
