@@ -12,7 +12,7 @@ import numpy as np
 from ellipgrasp._validate import require_bool, require_positive_float, require_positive_int, require_seed
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh.jaws import JawGrasps, close_jaws, parallel_jaw_grasps
-from ellipgrasp.mesh.objectives import OBJECTIVES, objective_values, seconds_per_grasp
+from ellipgrasp.mesh.objectives import OBJECTIVES, listing_order, objective_values, rerank_count, stage_costs
 from ellipgrasp.mesh.objects import MeshObject
 from ellipgrasp.mesh.planning import PlannedGrasp, PlanResult
 from ellipgrasp.mesh.search import niches
@@ -144,9 +144,8 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
     radius = 0.05 * float(np.max(obj.mesh.extents))
     probe = parallel_jaw_grasps(obj, 64, opts.max_width, opts.friction, opts.max_force, opts.torsion, seed=0).grasp
     evaluate_ellipsoid(probe, opts.cone, early_rejection=True)  # load the compiled kernels
-    per_grasp = seconds_per_grasp(probe[:8], opts.objective, opts.cone) if probe.size else 0.0
-    exact_per_grasp = seconds_per_grasp(probe[:4], "exact") if probe.size and opts.objective == "refined" else 0.0
-    rerank = opts.rerank if per_grasp == 0.0 else max(1, min(opts.rerank, int(0.5 * opts.time_budget / (1.5 * per_grasp))))
+    per_grasp, exact_per_grasp = stage_costs(probe, opts.objective, opts.cone)
+    rerank = rerank_count(opts.rerank, per_grasp, opts.time_budget)
     start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
     end = start + opts.time_budget - 1.5 * (per_grasp * rerank + exact_per_grasp * opts.top)  # the last stages' time
     pool = parallel_jaw_grasps(obj, opts.batch, opts.max_width, opts.friction, opts.max_force, opts.torsion, rng)
@@ -168,9 +167,8 @@ def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settin
     chosen = pool[_ranked(pool, values, opts, rerank, radius)]
     final = evaluate_ellipsoid(chosen.grasp, opts.cone)
     exact = evaluate_exact(chosen.grasp).quality  # the true stability of every returned grasp
-    if opts.objective == "refined":  # chosen by the refined quality, listed by the exact epsilon
-        order = np.argsort(-np.where(final.force_closure, exact, -np.inf), kind="stable")
-        chosen, final, exact = chosen[order], final[order], exact[order]
+    order = listing_order(opts.objective, final.force_closure, exact)
+    chosen, final, exact = chosen[order], final[order], exact[order]
     seconds = time.perf_counter() - start
     check_start = time.perf_counter()
     epsilons = (list(np.asarray(evaluate_polyhedral(chosen.grasp, sides=opts.sides).quality, dtype=float)) if opts.check

@@ -41,4 +41,30 @@ def seconds_per_grasp(grasps: Grasp, objective: str, cone: str = "paper") -> flo
     return (time.perf_counter() - start) / grasps.size
 
 
-__all__ = ["OBJECTIVES", "objective_values", "seconds_per_grasp"]
+def stage_costs(grasps: Grasp, objective: str, cone: str = "paper") -> tuple[float, float]:
+    """Seconds per grasp of the planners' stages after the search, measured on a few of ``grasps``:
+    the objective's (8 grasps) and, for ``"refined"`` (whose picked grasps are listed by their exact
+    epsilon), the exact method's (4 grasps; else 0)."""
+    if not grasps.size:
+        return 0.0, 0.0
+    exact = seconds_per_grasp(grasps[:4], "exact") if objective == "refined" else 0.0
+    return seconds_per_grasp(grasps[:8], objective, cone), exact
+
+
+def rerank_count(rerank: int, per_grasp: float, time_budget: float) -> int:
+    """How many candidates the objective scores: ``rerank``, fewer where that would take more than
+    half the budget (at 1.5 times the measured ``per_grasp`` seconds)."""
+    if per_grasp == 0.0:
+        return rerank
+    return max(1, min(rerank, int(0.5 * time_budget / (1.5 * per_grasp))))
+
+
+def listing_order(objective: str, force_closure: np.ndarray, exact: np.ndarray) -> np.ndarray:
+    """(N,) the order the picked grasps are listed in: for ``"refined"`` by their exact epsilon (N,)
+    (force closure first), otherwise as picked."""
+    if objective != "refined":
+        return np.arange(len(exact))
+    return np.argsort(-np.where(force_closure, exact, -np.inf), kind="stable")
+
+
+__all__ = ["OBJECTIVES", "listing_order", "objective_values", "rerank_count", "seconds_per_grasp", "stage_costs"]

@@ -27,7 +27,7 @@ from ellipgrasp._validate import require_bool, require_positive_float, require_p
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.io import grasp_record
 from ellipgrasp.mesh.cloud import SurfaceCloud, antipodal_partners
-from ellipgrasp.mesh.objectives import OBJECTIVES, objective_values, seconds_per_grasp
+from ellipgrasp.mesh.objectives import OBJECTIVES, listing_order, objective_values, rerank_count, stage_costs
 from ellipgrasp.mesh.objects import MeshObject
 from ellipgrasp.mesh.search import Scorer, Search, distinct, initial_tuples, niches
 from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
@@ -84,8 +84,7 @@ def _load_kernels(fingers: int, cones: list, objective: str = "dmin") -> tuple[f
         g = Grasp(p, -p, 0.5, 1.0)
         for model in cones:
             evaluate_ellipsoid(g, model, early_rejection=True)
-    cone = cones[0] if isinstance(cones[0], str) else "paper"
-    return seconds_per_grasp(g[:8], objective, cone), seconds_per_grasp(g[:4], "exact") if objective == "refined" else 0.0
+    return stage_costs(g, objective, cones[0] if isinstance(cones[0], str) else "paper")
 
 
 #: Seconds the search leaves of the budget for picking and evaluating the top grasps (about 3 ms).
@@ -131,8 +130,8 @@ class PlanOptions:
         :mod:`ellipgrasp.mesh.objectives`) and the top grasps picked by it. The search leaves that
         stage its time (fewer candidates where it would take over half the budget). Every returned
         grasp carries its exact epsilon; with ``"refined"`` the returned grasps are listed by it
-        (the budget includes those exact epsilons: the best of five by the true stability came
-        within 0.97 of the best known on the box and the bunny where the refined top grasp did not).
+        (the budget includes those exact epsilons; on the box and the bunny this lifted the 0.5-s
+        plans' median ratio to the best known grasp from about 0.96 to 0.99).
     """
 
     fingers: int = 4
@@ -217,7 +216,7 @@ def plan_grasps(obj: MeshObject, options: PlanOptions | None = None, **settings:
     per_grasp, exact_per_grasp = _load_kernels(opts.fingers, [c for c in (opts.cone, opts.screen) if c is not None],
                                                opts.objective)
     # the second stage's candidates and time: at most half the budget
-    rerank = opts.rerank if per_grasp == 0.0 else max(1, min(opts.rerank, int(0.5 * opts.time_budget / (1.5 * per_grasp))))
+    rerank = rerank_count(opts.rerank, per_grasp, opts.time_budget)
     start = time.perf_counter()  # the budget starts once the compiled kernels are loaded
     rng = np.random.default_rng(opts.seed)
     cloud = SurfaceCloud(obj, opts.cloud_size, rng, None if opts.reach is None else opts.reach * extent)
@@ -237,9 +236,8 @@ def plan_grasps(obj: MeshObject, options: PlanOptions | None = None, **settings:
     chosen = score.grasps(tuples[picked])  # batch (len(picked),)
     final = evaluate_ellipsoid(chosen, opts.cone)
     exact = ranked if ranked is not None else evaluate_exact(chosen).quality  # every grasp's true stability
-    if opts.objective == "refined":  # chosen by the refined quality, listed by the exact epsilon
-        order = np.argsort(-np.where(final.force_closure, exact, -np.inf), kind="stable")
-        chosen, final, exact = chosen[order], final[order], exact[order]
+    order = listing_order(opts.objective, final.force_closure, exact)
+    chosen, final, exact = chosen[order], final[order], exact[order]
     seconds = time.perf_counter() - start
     check_start = time.perf_counter()
     epsilons = (list(np.asarray(evaluate_polyhedral(chosen, sides=opts.sides).quality, dtype=float)) if opts.check
