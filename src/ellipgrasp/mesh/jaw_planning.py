@@ -12,7 +12,7 @@ import numpy as np
 from ellipgrasp._validate import require_bool, require_positive_float, require_positive_int, require_seed
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.mesh.jaws import JawGrasps, close_jaws, parallel_jaw_grasps
-from ellipgrasp.mesh.objectives import OBJECTIVES, listing_order, objective_values, rerank_count, stage_costs
+from ellipgrasp.mesh.objectives import OBJECTIVES, listing_order, objective_values, rerank_count, reranked, stage_costs
 from ellipgrasp.mesh.objects import MeshObject
 from ellipgrasp.mesh.planning import PlannedGrasp, PlanResult
 from ellipgrasp.mesh.search import niches
@@ -124,9 +124,7 @@ def _ranked(pool: JawGrasps, values: np.ndarray, opts: JawOptions, rerank: int, 
     order = _best(pool, values, max(rerank, opts.top), radius)
     if opts.objective == "dmin" or not len(order):
         return order[:opts.top]
-    head = order[:rerank]
-    ranking = np.argsort(-objective_values(pool[head].grasp, opts.objective, opts.cone), kind="stable")
-    return np.concatenate([head[ranking], order[rerank:]])[:opts.top]
+    return reranked(order, objective_values(pool[order[:rerank]].grasp, opts.objective, opts.cone))[0][:opts.top]
 
 
 def plan_jaw_grasps(obj: MeshObject, options: JawOptions | None = None, **settings) -> PlanResult:

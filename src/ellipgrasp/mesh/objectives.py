@@ -59,6 +59,16 @@ def rerank_count(rerank: int, per_grasp: float, time_budget: float) -> int:
     return max(1, min(rerank, int(0.5 * time_budget / (1.5 * per_grasp))))
 
 
+def reranked(order: np.ndarray, head_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate rows ``order`` (N,) whose first len(head_values) were scored by the objective,
+    those reordered by it (stable: ties keep the given order) before the rest; and (N,) the
+    objective values in that order (NaN for the rest)."""
+    ranking = np.argsort(-head_values, kind="stable")
+    head = len(head_values)
+    return (np.concatenate([order[:head][ranking], order[head:]]),
+            np.concatenate([head_values[ranking], np.full(len(order) - head, np.nan)]))
+
+
 def listing_order(objective: str, force_closure: np.ndarray, exact: np.ndarray) -> np.ndarray:
     """(N,) the order the picked grasps are listed in: for ``"refined"`` by their exact epsilon (N,)
     (force closure first), otherwise as picked."""
@@ -67,4 +77,5 @@ def listing_order(objective: str, force_closure: np.ndarray, exact: np.ndarray) 
     return np.argsort(-np.where(force_closure, exact, -np.inf), kind="stable")
 
 
-__all__ = ["OBJECTIVES", "listing_order", "objective_values", "rerank_count", "seconds_per_grasp", "stage_costs"]
+__all__ = ["OBJECTIVES", "listing_order", "objective_values", "rerank_count", "reranked", "seconds_per_grasp",
+           "stage_costs"]

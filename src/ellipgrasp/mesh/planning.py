@@ -27,7 +27,7 @@ from ellipgrasp._validate import require_bool, require_positive_float, require_p
 from ellipgrasp.grasp import Grasp
 from ellipgrasp.io import grasp_record
 from ellipgrasp.mesh.cloud import SurfaceCloud, antipodal_partners
-from ellipgrasp.mesh.objectives import OBJECTIVES, listing_order, objective_values, rerank_count, stage_costs
+from ellipgrasp.mesh.objectives import OBJECTIVES, listing_order, objective_values, rerank_count, reranked, stage_costs
 from ellipgrasp.mesh.objects import MeshObject
 from ellipgrasp.mesh.search import Scorer, Search, distinct, initial_tuples, niches
 from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
@@ -265,12 +265,9 @@ def _pick(opts: PlanOptions, score: Scorer, tuples: np.ndarray, values: np.ndarr
     order = order[np.isfinite(values[order])][:200]
     objective = None
     if opts.objective != "dmin" and len(order):
-        head = order[:rerank]
-        objective = objective_values(score.grasps(tuples[head]), opts.objective,
-                                     opts.cone if isinstance(opts.cone, str) else "paper")
-        ranking = np.argsort(-objective, kind="stable")
-        order = np.concatenate([head[ranking], order[rerank:]])
-        objective = np.concatenate([objective[ranking], np.full(len(order) - len(head), np.nan)])
+        head_values = objective_values(score.grasps(tuples[order[:rerank]]), opts.objective,
+                                       opts.cone if isinstance(opts.cone, str) else "paper")
+        order, objective = reranked(order, head_values)
     chosen = niches(score.cloud.points[tuples[order]], opts.top, min_distance)
     picked = order[chosen]
     if opts.objective == "exact" and objective is not None and np.all(np.isfinite(objective[chosen])):
