@@ -78,3 +78,29 @@ def test_methods_agree_on_clear_cases():
     for method in ("ellipsoid", "polyhedral"):
         assert evaluate(good, method).force_closure
         assert not evaluate(side, method).force_closure
+
+
+def _child_values(queue, grasps):
+    """In a forked child: the threaded paths of both pools (a kernel batch above PARALLEL_FROM, a
+    polyhedral batch of several grasps)."""
+    queue.put((evaluate(grasps).d_min, evaluate(grasps[:4], "polyhedral", test="lp").force_closure))
+
+
+def test_a_forked_child_runs_threaded_batches():
+    """A process forked after a threaded batch (multiprocessing's default on Linux; mutation testers)
+    gets pools of its own: before, its batches waited forever on the parent's thread pool."""
+    import multiprocessing
+
+    grasps = random_grasps(1024, 4)
+    parent = (evaluate(grasps).d_min, evaluate(grasps[:4], "polyhedral", test="lp").force_closure)
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    child = context.Process(target=_child_values, args=(queue, grasps))
+    child.start()
+    try:
+        d_min, verdict = queue.get(timeout=300)  # generous: a hang, not a slow machine, fails this
+    finally:
+        child.join(10)
+        child.kill()
+    np.testing.assert_array_equal(d_min, parent[0])
+    np.testing.assert_array_equal(verdict, parent[1])

@@ -15,6 +15,9 @@ T = TypeVar("T")
 #: Threads for per-grasp solver work: the cores this process may run on.
 SOLVER_THREADS = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 _POOL: list[ThreadPoolExecutor] = []
+# A forked child has none of the parent's threads: it starts a pool of its own (else its work would
+# wait forever on the parent's queue).
+os.register_at_fork(after_in_child=_POOL.clear)
 
 
 def map_grasps(work: Callable[[Any], T], items: Sequence[Any] | np.ndarray) -> list[T]:

@@ -4,6 +4,7 @@ one :class:`Inputs`."""
 
 from __future__ import annotations
 
+import os
 from collections import namedtuple
 from concurrent.futures import ThreadPoolExecutor
 
@@ -116,6 +117,9 @@ LANES_FROM = 8
 #: Threads for batches (numba's thread count: the cores, or NUMBA_NUM_THREADS).
 THREADS = max(1, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))
 _POOL: list[ThreadPoolExecutor] = []
+# A forked child has none of the parent's threads: it starts a pool of its own (else its batches
+# would wait forever on the parent's queue).
+os.register_at_fork(after_in_child=_POOL.clear)
 
 
 def _threaded(kernel, B: int, args: tuple, grain: int = 256) -> int:
