@@ -252,3 +252,86 @@ def test_resolve_object_paths_and_names(tmp_path):
         resolve_object(str(tmp_path))
     with pytest.raises(ValueError, match="mesh must be a mesh or URDF file, 'bunny' or one of"):
         resolve_object("teapot")
+
+
+# An L-shaped solid (prism), hand-built because trimesh's booleans need manifold3d or blender: the
+# counter-clockwise outline below in the x-y plane, extruded from z = 0 to L_DEPTH. It is the union
+# of the two boxes in L_BOXES, a 3 x 1 bar and a 1 x 1 arm on its left end, each L_DEPTH deep.
+L_OUTLINE = ((0.0, 0.0), (3.0, 0.0), (3.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0))
+L_DEPTH = 0.5
+L_BOXES = (((0.0, 0.0, 0.0), (3.0, 1.0, L_DEPTH)), ((0.0, 1.0, 0.0), (1.0, 2.0, L_DEPTH)))  # (low, high) corners
+L_CAP = ((0, 1, 2), (0, 2, 3), (0, 3, 5), (3, 4, 5))  # the outline cut into four triangles
+
+
+def l_prism(transform=None) -> trimesh.Trimesh:
+    """The L-shaped prism (20 faces, wound outwards), moved by a 4 x 4 ``transform`` if given."""
+    ring = np.array(L_OUTLINE)
+    n = len(ring)
+    vertices = np.vstack([np.c_[ring, np.zeros(n)], np.c_[ring, np.full(n, L_DEPTH)]])
+    cap = np.array(L_CAP)
+    sides = [[i, (i + 1) % n, n + (i + 1) % n] for i in range(n)] + [[i, n + (i + 1) % n, n + i] for i in range(n)]
+    mesh = trimesh.Trimesh(vertices, np.vstack([cap[:, ::-1], cap + n, sides]), process=False)
+    return mesh if transform is None else mesh.apply_transform(transform)
+
+
+#: A rigid motion with no symmetry: a turn of 0.7 rad about (1, 2, 3) and a shift by (0.3, -1.2, 2.5).
+MOTION = trimesh.transformations.rotation_matrix(0.7, [1.0, 2.0, 3.0])
+MOTION[:3, 3] = [0.3, -1.2, 2.5]
+
+
+def moved(point) -> np.ndarray:
+    """A point of the object's own frame where MOTION takes it."""
+    return MOTION[:3, :3] @ np.asarray(point, dtype=float) + MOTION[:3, 3]
+
+
+@pytest.mark.parametrize("radius, height", [(1.0, 1.0), (0.5, 2.0)])
+def test_cone_center_and_torque_scale_in_closed_form(radius, height):
+    """A moved cone (a 32-sided pyramid; its base centre at the origin, apex at (0, 0, h)): a solid
+    pyramid's centroid lies a quarter of the height above its base centroid, so the centre is at
+    (0, 0, h/4) moved; the farthest vertex is the apex (3h/4 away) or the rim (sqrt(r^2 + (h/4)^2)),
+    the rim for a flat cone (r = h = 1), the apex for a tall one (r = 0.5, h = 2)."""
+    obj = mesh_object(trimesh.creation.cone(radius=radius, height=height, sections=32).apply_transform(MOTION))
+    np.testing.assert_allclose(obj.center, moved([0.0, 0.0, height / 4]), atol=1e-12)
+    largest = max(0.75 * height, np.hypot(radius, height / 4))
+    assert obj.torque_scale == pytest.approx(1.0 / largest, rel=1e-12) and obj.watertight
+
+
+def test_l_shaped_solid_center_and_torque_scale_from_its_boxes():
+    """A moved L-shaped prism: the centre of mass is the volume-weighted mean of its two boxes'
+    centres ((1.25, 0.75, 0.25): not the hull's, nor the vertices' mean) and the largest radius the
+    largest distance from it to a box corner (to (3, 0, 0): sqrt(3.6875)), both moved."""
+    low, high = np.array(L_BOXES).transpose(1, 0, 2)
+    volumes = np.prod(high - low, axis=1)
+    center = volumes @ ((low + high) / 2) / volumes.sum()
+    np.testing.assert_allclose(center, [1.25, 0.75, 0.25])  # the hand sum: (1.5 (1.5, .5, .25) + .5 (.5, 1.5, .25)) / 2
+    corners = np.array([[box[i][0], box[j][1], box[k][2]] for box in L_BOXES for i in (0, 1) for j in (0, 1)
+                        for k in (0, 1)])
+    largest = np.max(np.linalg.norm(corners - center, axis=1))
+    assert largest == pytest.approx(np.sqrt(3.6875))
+    obj = mesh_object(l_prism(MOTION), "L")
+    assert obj.watertight and obj.notes == () and obj.mesh.volume == pytest.approx(volumes.sum())
+    np.testing.assert_allclose(obj.center, moved(center), atol=1e-12)
+    assert obj.torque_scale == pytest.approx(1.0 / largest, rel=1e-12)
+
+
+def _shoelace_centroid(outline) -> np.ndarray:
+    """Centroid of a simple polygon (counter-clockwise vertices) by the shoelace formula."""
+    x, y = np.array(outline).T
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = cross.sum() / 2
+    return np.array([((x + np.roll(x, -1)) * cross).sum(), ((y + np.roll(y, -1)) * cross).sum()]) / (6 * area)
+
+
+def test_open_mesh_uses_the_solid_hull_centroid():
+    """The L-shaped prism with one side face removed is not watertight: its reference point is the
+    centre of its convex hull as a solid, a pentagonal prism whose outline's centroid (shoelace) is
+    (4/3, 13/15) at half depth; trimesh's ``centroid`` (of the hull's surface) is off by 0.005."""
+    mesh = l_prism(MOTION)
+    mesh.update_faces(np.arange(len(mesh.faces)) != 10)
+    with pytest.warns(UserWarning, match="not watertight"):
+        obj = mesh_object(mesh, "open L")
+    hull_outline = [(0.0, 0.0), (3.0, 0.0), (3.0, 1.0), (1.0, 2.0), (0.0, 2.0)]
+    expected = np.append(_shoelace_centroid(hull_outline), L_DEPTH / 2)
+    np.testing.assert_allclose(expected[:2], [4 / 3, 13 / 15])
+    assert not obj.watertight
+    np.testing.assert_allclose(obj.center, moved(expected), atol=1e-12)

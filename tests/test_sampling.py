@@ -3,10 +3,18 @@
 import numpy as np
 import pytest
 import trimesh
+from test_mesh import L_BOXES, l_prism
 
 from ellipgrasp import evaluate
 from ellipgrasp.mesh import demo_object, facet_grasps, mesh_object
-from ellipgrasp.mesh.sampling import antipodal_grasps, surface_contacts, surface_grasps
+from ellipgrasp.mesh.sampling import (
+    antipodal_grasps,
+    antipodal_pairs,
+    embree_available,
+    first_hits,
+    surface_contacts,
+    surface_grasps,
+)
 
 
 def sphere():
@@ -69,3 +77,163 @@ def test_sampling_options_are_validated(options, words):
     for sampler in (surface_grasps, antipodal_grasps, facet_grasps):
         with pytest.raises(ValueError, match=words):
             sampler(obj, **{"fingers": 3, "count": 10, **options})
+
+
+#: first_hits' two ways of casting rays: Moller-Trumbore in numpy, and Embree where embreex is installed.
+CASTERS = [pytest.param(False, id="numpy"),
+           pytest.param(True, id="embree", marks=pytest.mark.skipif(not embree_available(trimesh.creation.box()),
+                                                                   reason="embreex is not installed"))]
+
+# One triangle off the axes, in the plane 6x + 3y + 2z = 6: (v1 - v0) x (v2 - v0) = (6, 3, 2), of length 7.
+TRIANGLE = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 3.0]])
+TRIANGLE_NORMAL = np.array([6.0, 3.0, 2.0]) / 7.0
+# Barycentric weights of targets: inside, 5 % inside each edge, then 5 % outside each edge and past a corner.
+INSIDE = ((0.2, 0.3, 0.5), (1 / 3, 1 / 3, 1 / 3), (0.05, 0.475, 0.475), (0.475, 0.05, 0.475), (0.475, 0.475, 0.05))
+OUTSIDE = ((-0.05, 0.525, 0.525), (0.525, -0.05, 0.525), (0.525, 0.525, -0.05), (1.5, -0.25, -0.25))
+
+
+def unit(vectors) -> np.ndarray:
+    vectors = np.asarray(vectors, dtype=float)
+    return vectors / np.linalg.norm(vectors, axis=-1, keepdims=True)
+
+
+def triangle_rays():
+    """Rays at each target from 2 units in front of the triangle and from a point behind it, one
+    pointing away from the triangle and one parallel to its plane; the expected distances (inf: a
+    miss) are those from the origins to the targets."""
+    targets = np.array(INSIDE + OUTSIDE) @ TRIANGLE
+    behind = np.array([-0.4, 0.3, -0.2])  # 6x + 3y + 2z = -1.9 < 6: the back side
+    origins = np.vstack([targets + 2.0 * TRIANGLE_NORMAL, np.broadcast_to(behind, targets.shape)])
+    directions = np.vstack([np.broadcast_to(-TRIANGLE_NORMAL, targets.shape), unit(targets - behind)])
+    expected = np.r_[np.full(len(INSIDE), 2.0), np.full(len(OUTSIDE), np.inf),
+                     np.linalg.norm(targets[:len(INSIDE)] - behind, axis=1), np.full(len(OUTSIDE), np.inf)]
+    centroid = TRIANGLE.mean(axis=0)
+    away = (centroid + 0.5 * TRIANGLE_NORMAL, TRIANGLE_NORMAL)  # the triangle is 0.5 behind the origin
+    parallel = (centroid + 0.5 * TRIANGLE_NORMAL, unit(TRIANGLE[1] - TRIANGLE[0]))
+    origins = np.vstack([origins, away[0], parallel[0]])
+    directions = np.vstack([directions, away[1], parallel[1]])
+    return origins, directions, np.r_[expected, np.inf, np.inf], np.vstack([targets, targets])
+
+
+@pytest.mark.parametrize("embree", CASTERS)
+def test_first_hits_on_one_triangle(embree):
+    """Rays at points inside a triangle (two well inside, three 5 % inside an edge) hit it there,
+    from both sides, at the distance to the aimed point, on the face whose normal is the hand-computed
+    (6, 3, 2) / 7; rays at points 5 % outside an edge or past a corner, pointing away from the
+    triangle or parallel to its plane miss."""
+    mesh = trimesh.Trimesh(TRIANGLE, [[0, 1, 2]], process=False)
+    origins, directions, expected, targets = triangle_rays()
+    rays, faces, distance = first_hits(mesh, origins, directions, embree=embree)
+    np.testing.assert_array_equal(rays, np.flatnonzero(np.isfinite(expected)))
+    np.testing.assert_allclose(distance, expected[rays], rtol=1e-9)
+    np.testing.assert_allclose(origins[rays] + distance[:, None] * directions[rays], targets[rays], atol=1e-9)
+    assert np.all(faces == 0)
+    np.testing.assert_allclose(mesh.face_normals[0], TRIANGLE_NORMAL, atol=1e-12)
+
+
+# Walks along rays through the L-shaped prism at the height z = 0.2 (in its 0.5 depth): the surfaces
+# crossed, in order, as (point, outward normal), found by hand from the outline. The first ray, along
+# (-1, 0.8) from (3.2, -0.5), enters the bar at y = 0, leaves it at y = 1 into the notch, enters the
+# arm at x = 1 and leaves it at y = 2, at the parameters 0.625, 1.875, 2.2 and 3.125.
+WALKS = [
+    ((3.2, -0.5, 0.2), (-1.0, 0.8, 0.0), [((2.575, 0.0, 0.2), (0, -1, 0)), ((1.325, 1.0, 0.2), (0, 1, 0)),
+                                          ((1.0, 1.26, 0.2), (1, 0, 0)), ((0.075, 2.0, 0.2), (0, 1, 0))]),
+    ((2.0, 5.0, 0.2), (0.0, -1.0, 0.0), [((2.0, 1.0, 0.2), (0, 1, 0)), ((2.0, 0.0, 0.2), (0, -1, 0))]),
+    ((5.0, 1.5, 0.2), (-1.0, 0.0, 0.0), [((1.0, 1.5, 0.2), (1, 0, 0)), ((0.0, 1.5, 0.2), (-1, 0, 0))]),
+    ((2.0, 0.5, 3.0), (0.0, 0.0, -1.0), [((2.0, 0.5, 0.5), (0, 0, 1)), ((2.0, 0.5, 0.0), (0, 0, -1))]),
+]
+
+
+def walk(mesh, origin, direction, embree):
+    """Every surface a ray crosses, as (point, face normal): first_hits again and again, each time
+    from 1e-5 past the last hit (Embree, in float32, sees a nearer origin as on the surface)."""
+    crossed = []
+    origin, direction = np.array([origin], dtype=float), unit([direction])
+    while len(crossed) <= 8:
+        rays, faces, distance = first_hits(mesh, origin, direction, embree=embree)
+        if len(rays) == 0:
+            return crossed
+        crossed.append((origin[0] + distance[0] * direction[0], mesh.face_normals[faces[0]]))
+        origin = crossed[-1][0] + 1e-5 * direction
+    raise AssertionError(f"the walk crossed more than 8 surfaces: {crossed}")
+
+
+@pytest.mark.parametrize("embree", CASTERS)
+@pytest.mark.parametrize("origin, direction, surfaces", WALKS)
+def test_first_hits_walk_through_the_l_shaped_solid(embree, origin, direction, surfaces):
+    """Through a non-convex solid each first hit is the nearest surface ahead, from outside, from
+    inside and from the notch between the arms: the walk meets the hand-listed surfaces in order."""
+    crossed = walk(l_prism(), origin, direction, embree)
+    assert len(crossed) == len(surfaces)
+    for (point, normal), (want_point, want_normal) in zip(crossed, surfaces):
+        np.testing.assert_allclose(point, want_point, atol=1e-9)
+        np.testing.assert_allclose(normal, want_normal, atol=1e-12)
+
+
+def inside_l(point) -> bool:
+    """Whether a point lies in the L-shaped solid (in one of its two closed boxes)."""
+    return any(np.all(np.asarray(low) <= point) and np.all(point <= np.asarray(high)) for low, high in L_BOXES)
+
+
+def brute_first_hit(origin, direction):
+    """The nearest surface of the L-shaped solid along a ray, by brute force: of the box faces' planes
+    ahead, the first where being inside changes. (distance, outward normal), or (inf, None)."""
+    for t, axis in sorted((float(c - origin[k]) / direction[k], k) for k in range(3) if direction[k] != 0
+                          for c in {box[side][k] for box in L_BOXES for side in (0, 1)}):
+        before, after = inside_l(origin + (t - 1e-7) * direction), inside_l(origin + (t + 1e-7) * direction)
+        if t > 1e-7 and before != after:
+            normal = np.zeros(3)
+            normal[axis] = np.sign(direction[axis]) * (1.0 if before else -1.0)
+            return t, normal
+    return np.inf, None
+
+
+@pytest.mark.parametrize("embree", CASTERS)
+def test_first_hits_match_brute_force_on_the_l_shaped_solid(embree):
+    """300 random rays from in and around the L-shaped solid (seed 5): first_hits' hits, distances
+    and face normals are brute_first_hit's, misses included."""
+    rng = np.random.default_rng(5)
+    origins = rng.uniform([-0.5, -0.5, -0.25], [3.5, 2.5, 0.75], size=(300, 3))
+    directions = unit(rng.normal(size=(300, 3)))
+    mesh = l_prism()
+    rays, faces, distance = first_hits(mesh, origins, directions, embree=embree)
+    expected = [brute_first_hit(o, d) for o, d in zip(origins, directions)]
+    hit = np.array([np.isfinite(t) for t, _ in expected])
+    assert 50 < hit.sum() < 250  # both hits and misses are checked
+    np.testing.assert_array_equal(rays, np.flatnonzero(hit))
+    np.testing.assert_allclose(distance, [expected[i][0] for i in rays], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(mesh.face_normals[faces], [expected[i][1] for i in rays], atol=1e-12)
+
+
+@pytest.mark.parametrize("embree", CASTERS)
+def test_antipodal_pairs_on_the_l_shaped_solid_exit_first(embree, monkeypatch):
+    """On a non-convex solid each antipodal pair's second contact is where the inward normal's ray
+    first leaves it (brute_first_hit from the sampler's origin, 1e-6 x the largest extent inside),
+    with the inward normal of that face."""
+    import ellipgrasp.mesh.sampling as sampling
+
+    monkeypatch.setattr(sampling, "embree_available", lambda mesh: embree)
+    points, normals = antipodal_pairs(mesh_object(l_prism(), "L"), 40, 0.5, np.random.default_rng(6))
+    for (p1, p2), (n1, n2) in zip(points, normals):
+        origin = p1 + 3e-6 * n1
+        t, outward = brute_first_hit(origin, n1)
+        np.testing.assert_allclose(p2, origin + t * n1, atol=1e-9)
+        np.testing.assert_allclose(n2, -outward, atol=1e-12)
+
+
+@pytest.mark.parametrize("embree", CASTERS)
+def test_first_hits_never_report_the_surface_behind_the_origin(embree):
+    """Rays that start on a face of the L-shaped solid, or 1e-9 inside it, heading in: the face at
+    the origin (distance 0 or -1e-9) is no hit; numpy gives the far side (brute_first_hit: 1, 1 and
+    0.5 away), Embree, in float32 there, the far side or nothing, never a distance <= 0."""
+    on = np.array([[2.0, 1.0, 0.2], [1.0, 1.5, 0.2], [2.0, 0.5, 0.0]])
+    directions = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    origins, directions = np.vstack([on, on + 1e-9 * directions]), np.vstack([directions, directions])
+    mesh = l_prism()
+    rays, faces, distance = first_hits(mesh, origins, directions, embree=embree)
+    assert np.all(distance > 0.0)
+    if not embree:
+        np.testing.assert_array_equal(rays, np.arange(6))
+    expected = [brute_first_hit(origins[i], directions[i]) for i in rays]
+    np.testing.assert_allclose(distance, [t for t, _ in expected], rtol=1e-9)
+    np.testing.assert_allclose(mesh.face_normals[faces], [n for _, n in expected], atol=1e-12)

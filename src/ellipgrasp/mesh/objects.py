@@ -89,7 +89,8 @@ def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
     that index them, and at least one face with area; degenerate (zero-area) faces removed; a
     watertight mesh wound inside out (negative volume) is inverted so that face normals point
     outwards (contact normals are their opposites); units guessed from the size. A mesh that is not
-    watertight has no centre of mass, so the centroid of its convex hull is used, with a warning.
+    watertight has no centre of mass, so the centroid of its convex hull (as a uniform solid) is used,
+    with a warning.
     """
     check_geometry(mesh, name)
     notes = []
@@ -115,7 +116,8 @@ def mesh_object(mesh: trimesh.Trimesh, name: str = "mesh") -> MeshObject:
     else:
         warnings.warn(f"{name} is not watertight: using the centroid of its convex hull as the reference point.", stacklevel=2)
         notes.append("Not watertight: the reference point is the centroid of the convex hull, not the centre of mass.")
-        center = np.asarray(mesh.convex_hull.centroid, dtype=np.float64)
+        # the hull as a uniform solid (trimesh's ``centroid`` is the centroid of its surface)
+        center = np.asarray(mesh.convex_hull.center_mass, dtype=np.float64)
     radius = float(np.max(np.linalg.norm(mesh.vertices - center, axis=1)))
     if not np.isfinite(radius) or radius <= 0.0:
         raise ValueError(f"mesh {name} must have vertices away from its centre; got a degenerate mesh.")
