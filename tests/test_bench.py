@@ -67,3 +67,13 @@ def test_distinct_choices_rows_have_no_repeats():
         rows = distinct_choices(rng, population, size, 2000)
         assert rows.shape == (2000, size) and rows.min() >= 0 and rows.max() < population
         assert all(len(set(r)) == size for r in rows)
+
+
+def test_evaluate_stream_passes_the_method_on():
+    """evaluate_stream(chunks, method) evaluates each chunk with that method (here the polyhedral LP
+    verdict, which differs from the default method on some of these grasps)."""
+    g = random_grasps(40, 4, seed=5)
+    parts = list(evaluate_stream((g[i:i + 20] for i in (0, 20)), "polyhedral", test="lp"))
+    assert [p.method for p in parts] == ["polyhedral", "polyhedral"]
+    np.testing.assert_array_equal(np.concatenate([p.force_closure for p in parts]),
+                                  evaluate(g, "polyhedral", test="lp").force_closure)

@@ -182,3 +182,69 @@ def test_model_fit_closed_forms():
     tight = model_fit("tight", 0.5)
     assert tight["volume_share"] > paper["volume_share"] > single["volume_share"]
     assert tight["outside_share"] == 0.0 and paper["outside_share"] == 0.0
+
+
+def test_ellipsoid_support_batched_and_thin():
+    """h(u) = u.c + sqrt(u^T Q u) for a batch of ellipsoids and directions at once (each row its own
+    value, not a sum over the batch), including a thin ellipsoid with u^T Q u < 1 (its square
+    root, not clipped at 1)."""
+    centers = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, -1.0]])
+    shapes = np.array([np.diag([0.04, 0.01, 0.09]), np.diag([4.0, 1.0, 0.25])])
+    directions = np.array([[0.0, 0.0, 1.0], [0.6, 0.8, 0.0]])
+    expected = [0.0 + np.sqrt(0.09), 1.6 + np.sqrt(0.36 * 4.0 + 0.64 * 1.0)]
+    np.testing.assert_allclose(ellipsoid_support(centers, shapes, directions), expected, rtol=1e-14)
+
+
+def _section_radius(triples, h):
+    """Radius of the common set's section at normal force h: the smallest ellipse half-width."""
+    widths = [a * np.sqrt(max(1.0 - ((h - o) / c) ** 2, 0.0)) if abs(h - o) <= c else -np.inf for o, a, c in triples]
+    return min(widths)
+
+
+def test_model_fit_shares_by_quadrature():
+    """volume_share and outside_share of a custom model that sticks out of the cone, against scipy's
+    adaptive quadrature of the section areas (pi r^2 inside and outside the cone's disc of radius
+    mu h); shares and gaps do not depend on the max force, and a model inside the cone has none
+    outside."""
+    from scipy.integrate import quad
+
+    from ellipgrasp.cones import model_fit
+
+    mu, fmax = 0.8, 2.0
+    triples = [(1.2, 1.1, 0.8)]  # in units of the max force: from f_n = 0.4 up, wider than the cone at every f_n up to 1
+    scaled = EllipsoidCone("custom", tuple((o * fmax, a * fmax, c * fmax) for o, a, c in triples))
+    inside = quad(lambda h: min(max(_section_radius(triples, h), 0.0), mu * h) ** 2, 0, 1, points=[0.4, 1.0], limit=200)[0]
+    outside = quad(lambda h: max(_section_radius(triples, h) ** 2 - (mu * h) ** 2, 0.0) if _section_radius(triples, h) > 0
+                   else 0.0, 0, 1, points=[0.4], limit=200)[0]
+    cone = mu**2 / 3
+    fit = model_fit(scaled, mu, max_force=fmax)
+    assert fit["ellipsoids"] == 1
+    assert fit["volume_share"] == pytest.approx(inside / cone, rel=1e-5)
+    assert fit["outside_share"] == pytest.approx(outside / cone, rel=1e-5) and fit["outside_share"] > 0.05
+    assert fit["lowest_force"] == pytest.approx(0.4, abs=1e-4)  # o - c in units of the max force
+    unit = model_fit(EllipsoidCone("custom", tuple(triples)), mu, max_force=1.0)
+    for key in ("volume_share", "outside_share", "largest_gap", "lowest_force"):
+        assert fit[key] == pytest.approx(unit[key], rel=1e-6)
+
+
+def _largest_gap_brute(o, a, c, mu, count=20001):
+    """Largest distance from the cone's section outline (side f_t = mu f_n and top f_n = 1) to the
+    ellipse (f_n - o)^2 / c^2 + f_t^2 / a^2 <= 1, by the distance to a dense sampling of its
+    boundary (points inside the ellipse have gap 0)."""
+    angles = np.linspace(0.0, np.pi, count)
+    boundary = np.stack([o + c * np.cos(angles), a * np.sin(angles)], axis=1)
+    edge = np.linspace(0.0, 1.0, 801)[:, None]
+    outline = np.concatenate([edge * [1.0, mu], [1.0, 0.0] + edge * [0.0, mu]])
+    inside = ((outline[:, 0] - o) / c) ** 2 + (outline[:, 1] / a) ** 2 <= 1.0
+    gaps = np.min(np.linalg.norm(outline[:, None, :] - boundary[None], axis=-1), axis=1)
+    return float(np.max(np.where(inside, 0.0, gaps)))
+
+
+@pytest.mark.parametrize("mu", [0.5, 1.2])
+def test_model_fit_largest_gap_of_the_single_ellipsoid(mu):
+    """The single inscribed ellipsoid (o = 3/4, c = 1/4, a = mu / sqrt 2 at max force 1): its largest
+    gap is the distance from the cone's apex region to the ellipse, found here by brute force."""
+    from ellipgrasp.cones import model_fit
+
+    expected = _largest_gap_brute(0.75, mu / np.sqrt(2), 0.25, mu)
+    assert model_fit("single", mu, max_force=3.0)["largest_gap"] == pytest.approx(expected, rel=2e-3)

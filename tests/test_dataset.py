@@ -456,3 +456,19 @@ def test_reading_refuses_what_is_not_a_data_set(tmp_path, built):
         ds.read(str(tmp_path))
     with pytest.raises(ValueError, match="not a column"):
         ds.read(out, columns=["quality", "nope"])
+
+
+def test_planned_grasps_stack_with_their_centres_and_contact_kinds():
+    """Planned single grasps become one batch that keeps each grasp's centre, torsion and soft or hard
+    contacts (the planner's grasps differ in all of them only when the objects do; built here)."""
+    from ellipgrasp.dataset.labelling import _stacked
+
+    singles = [Grasp([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]], [[0, 0, -1], [0, 0, 1], [-1, 0, 0]], 0.4 + k / 10,
+                     2.0 + k, 0.1 * k, torque_scale=1.0 + k, center=[k, -k, 0.5], contact=["soft", "hard", "soft"],
+                     torsion=[0.01 * (k + 1), 0.0, 0.02]) for k in range(3)]
+    batch = _stacked(singles)
+    assert batch.batch_shape == (3,)
+    for k, single in enumerate(singles):
+        for name in ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "torsion",
+                     "soft"):
+            np.testing.assert_array_equal(getattr(batch, name)[k], getattr(single, name), err_msg=name)

@@ -13,6 +13,8 @@ from scipy.optimize import linprog, minimize
 from scipy.spatial import ConvexHull
 
 from ellipgrasp import Grasp, evaluate
+from ellipgrasp.methods._support import contact_data
+from ellipgrasp.methods.socp_radius import _pyramid_radius, exact_radius
 
 
 def _planar_map(p, gamma):
@@ -189,7 +191,8 @@ def _ray_bracket(grasp, direction, sides=64):
 def test_exact_radius_is_the_shortest_axis_ray():
     """The exact method's radius r (the largest cross-polytope of +-r e_k inside the GWS) is the
     shortest of the twelve axis rays: it lies between the shortest rays of the inscribed and the
-    circumscribed 64-sided pyramids (linear programs set up here, 0.1 % apart); the minimum forces
+    circumscribed 64-sided pyramids (linear programs set up here, 0.1 % apart; the inscribed one is
+    the method's fallback where the cone program fails); the minimum forces
     move the GWS off the origin, so the rays differ. The epsilon is at most the support function
     (written out here) at every unit axis direction."""
     grasp = _spatial_grasp().with_forces(max_force=[6.0, 8.0, 7.0, 5.0], min_force=[0.4, 0.0, 0.9, 0.3])
@@ -199,6 +202,11 @@ def test_exact_radius_is_the_shortest_axis_ray():
     ex = evaluate(grasp, "exact")
     assert bool(ex.force_closure)
     assert inner - 1e-9 <= float(ex.radius) <= outer + 1e-9
+    assert float(exact_radius(grasp)) == pytest.approx(float(ex.radius), rel=1e-9)
+    # the SOCP's fallback, the inscribed pyramid's radius (vertices on the cone's rim at the angles
+    # 2 pi j / sides from t1, as here): the inner bracket itself
+    G, n, tangents, mu, fmax, fmin = (x[0] for x in contact_data(grasp, "wrench"))
+    assert _pyramid_radius(G, n, tangents, mu, fmax, fmin, "linf", sides=64) == pytest.approx(inner, rel=1e-7)
     assert float(ex.epsilon) <= min(_support(grasp, s * np.eye(6)[k]) for k in range(6) for s in (1, -1)) + 1e-9
 
 

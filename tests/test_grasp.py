@@ -120,3 +120,29 @@ def test_zero_contacts_rejected():
     """A grasp needs at least one contact."""
     with pytest.raises(ValueError, match="at least one contact"):
         Grasp(np.zeros((0, 3)), np.zeros((0, 3)), 0.5)
+
+
+@pytest.mark.parametrize("value, kind", [
+    (np.array([[True, False, True]]), "booleans"),
+    (np.array([[1j, 0, 0]]), "complex numbers"),
+    (np.array([["a", "b", "c"]]), "strings"),
+    (np.array([[b"a", b"b", b"c"]]), "bytes"),
+    (np.array([["2026-01-01"] * 3], dtype="datetime64[D]"), "datetimes"),
+    (np.array([[1, 2, 3]], dtype="timedelta64[s]"), "time deltas"),
+    (np.zeros((1, 3), dtype=[("x", "f8")]), "raw records"),
+])
+def test_non_numeric_points_name_their_kind(value, kind):
+    """Each non-numeric dtype is named in words (the user sees the kind, not numpy's code)."""
+    with pytest.raises(ValueError, match=rf"^points must be an array of real numbers; got {kind}\.$"):
+        Grasp(value, [[0.0, 0.0, 1.0]], 0.5)
+
+
+def test_object_arrays_of_python_numbers_are_read_exactly():
+    """An object array of Python numbers (an int beyond int64, a Fraction) becomes float64 values
+    one by one; a non-number element is named by its type."""
+    from fractions import Fraction
+
+    g = Grasp(np.array([[2**70, Fraction(1, 4), 0]], dtype=object), [[0.0, 0.0, 1.0]], 0.5)
+    assert g.points.dtype == np.float64 and g.points.tolist() == [[2.0**70, 0.25, 0.0]]
+    with pytest.raises(ValueError, match=r"points must be an array of real numbers; got an element of type str\."):
+        Grasp(np.array([[1, "x", 0]], dtype=object), [[0.0, 0.0, 1.0]], 0.5)

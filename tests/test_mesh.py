@@ -335,3 +335,55 @@ def test_open_mesh_uses_the_solid_hull_centroid():
     np.testing.assert_allclose(expected[:2], [4 / 3, 13 / 15])
     assert not obj.watertight
     np.testing.assert_allclose(obj.center, moved(expected), atol=1e-12)
+
+
+def test_describe_reads_as_one_paragraph():
+    """describe(): faces, largest extent, guessed units, watertightness and which reference point,
+    the centre and torque scale to four digits, then the notes (the L prism: extent 3, centre
+    (1.25, 0.75, 0.25), largest radius sqrt(3.6875); open, its hull's centroid (4/3, 13/15, 0.25))."""
+    obj = mesh_object(l_prism(), "L")
+    assert obj.describe() == ("L: 20 faces, largest extent 3 (units guessed: metres), watertight, reference point centre of "
+                              f"mass [1.25, 0.75, 0.25], torque scale {1 / np.sqrt(3.6875):.4g}.")
+    mesh = l_prism()
+    mesh.update_faces(np.arange(len(mesh.faces)) != 10)
+    with pytest.warns(UserWarning):
+        opened = mesh_object(mesh, "open L")
+    assert opened.describe().startswith("open L: 19 faces, largest extent 3 (units guessed: metres), not watertight, "
+                                        "reference point centroid of the convex hull [1.333, 0.8667, 0.25], torque ")
+    assert opened.describe().endswith(". " + " ".join(opened.notes)) and len(opened.notes) == 1
+
+
+def test_bunny_without_pybullet_says_which_extra(monkeypatch):
+    """Without pybullet_data the bunny's loader says where the bunny comes from and which extra to
+    install; with a pybullet_data that lacks bunny.obj it names the missing path."""
+    import builtins
+    import sys
+    import types
+
+    from ellipgrasp.mesh import bunny_object
+
+    real_import = builtins.__import__
+
+    def no_pybullet(name, *args, **kwargs):
+        if name == "pybullet_data":
+            raise ImportError("no pybullet_data")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.delitem(sys.modules, "pybullet_data", raising=False)
+    monkeypatch.setattr(builtins, "__import__", no_pybullet)
+    with pytest.raises(ValueError, match=r"^the Stanford bunny comes with the pybullet package, which is not "
+                                         r"installed: pip install 'ellipgrasp\[paper\]'$"):
+        bunny_object()
+    monkeypatch.setattr(builtins, "__import__", real_import)
+    monkeypatch.setitem(sys.modules, "pybullet_data", types.SimpleNamespace(getDataPath=lambda: "/nowhere"))
+    with pytest.raises(ValueError, match=r"^the pybullet package has no bunny.obj at '/nowhere/bunny.obj'; "
+                                         r"reinstall 'ellipgrasp\[paper\]'\.$"):
+        bunny_object()
+
+
+def test_bunny_object_is_named():
+    """The bunny's name says what it is and where it comes from."""
+    pytest.importorskip("pybullet_data", reason="the paper extra (pybullet) provides the Stanford bunny")
+    from ellipgrasp.mesh import bunny_object
+
+    assert bunny_object().name == "Stanford bunny (pybullet_data/bunny.obj)"

@@ -456,3 +456,20 @@ def test_kernels_equal_the_numpy_reference_on_every_kind_of_grasp():
         counted("kernels = reference", "ellipsoid")
 
     law()
+
+
+def test_unit_scales_are_the_nearest_powers_of_two():
+    """F is the power of two nearest each grasp's largest max_force and L the one nearest its largest
+    |coordinate| of points - center (nearest on a log scale: 2^k for values in [2^k / sqrt 2,
+    2^k sqrt 2)); batch_wide: one F for the batch, from its largest max_force."""
+    from ellipgrasp.units import unit_scales
+
+    g = Grasp([[[0.0, 0.0, 5.0], [1.0, 0.0, 0.0]], [[0.0, 0.7, 0.0], [0.0, -0.1, 0.0]]],
+              [[[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]]] * 2, 0.5, [[3.0, 1.0], [0.05, 0.01]],
+              center=[[0.0, 0.0, 0.1], [0.0, 0.0, 0.0]])
+    F, L = unit_scales(g)
+    # 3 -> 4 (3 >= 4 / sqrt 2 = 2.83); 0.05 -> 1/16 (0.05 >= 0.0625 / sqrt 2 = 0.0442); |4.9| -> 4; 0.7 -> 0.5
+    np.testing.assert_array_equal(F, [4.0, 1 / 16])
+    np.testing.assert_array_equal(L, [4.0, 0.5])
+    F_wide, _ = unit_scales(g, batch_wide=True)
+    np.testing.assert_array_equal(F_wide, [4.0, 4.0])

@@ -237,3 +237,20 @@ def test_first_hits_never_report_the_surface_behind_the_origin(embree):
     expected = [brute_first_hit(origins[i], directions[i]) for i in rays]
     np.testing.assert_allclose(distance, [t for t, _ in expected], rtol=1e-9)
     np.testing.assert_allclose(mesh.face_normals[faces], [n for _, n in expected], atol=1e-12)
+
+
+def test_surface_grasps_carry_the_object_and_the_documented_defaults():
+    """surface_grasps on a moved L prism: every grasp's reference point is the object's centre (the
+    box-weighted centre moved), its torque scale the object's, friction 0.5 and max force 1 by
+    default, seed 0 by default (the same grasps as seed=0), and seed=None allowed."""
+    from test_mesh import MOTION, moved
+
+    obj = mesh_object(l_prism(MOTION), "L")
+    g = surface_grasps(obj, fingers=3, count=5)
+    np.testing.assert_allclose(g.center, np.broadcast_to(moved([1.25, 0.75, 0.25]), (5, 3)), atol=1e-12)
+    np.testing.assert_allclose(g.torque_scale, obj.torque_scale)
+    assert np.all(g.friction == 0.5) and np.all(g.max_force == 1.0) and np.all(g.min_force == 0.0)
+    np.testing.assert_array_equal(g.points, surface_grasps(obj, fingers=3, count=5, seed=0).points)
+    assert surface_grasps(obj, fingers=3, count=5, seed=None).points.shape == (5, 3, 3)
+    with pytest.raises(ValueError, match=r"^fingers must"):
+        surface_grasps(obj, fingers=0, count=5)

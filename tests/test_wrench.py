@@ -39,3 +39,13 @@ def test_force_space_is_identity():
     g = Grasp([[2.0, 3.0, 1.0]], [[0.0, 0.0, -1.0]], 0.5)
     np.testing.assert_array_equal(grasp_maps(g, "force")[0], np.eye(3))
     assert wrench_dimension(3, "wrench") == 6 and wrench_dimension(2, "wrench") == 3 and wrench_dimension(2, "force") == 2
+
+
+def test_contact_wrenches_in_force_space_are_the_forces():
+    """In force space G_i = I: the wrenches of given forces are the forces themselves (D = d = 3),
+    whatever the contact positions; in wrench space the torque rows are gamma p x f."""
+    g = Grasp([[1.0, 2.0, 3.0], [-1.0, 0.5, 0.0]], [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], 0.5, torque_scale=0.5)
+    forces = np.array([[[0.1, 0.2, 1.0]], [[1.0, -0.3, 0.2]]])  # (m, k=1, 3)
+    np.testing.assert_array_equal(contact_wrenches(g, forces, "force"), forces)
+    spatial = contact_wrenches(g, forces)
+    np.testing.assert_allclose(spatial[..., 3:], 0.5 * np.cross(g.points[:, None], forces), rtol=1e-15)
