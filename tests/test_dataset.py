@@ -122,6 +122,22 @@ def test_urdf_primitives_are_placed_by_their_origin(tmp_path):
     np.testing.assert_allclose(can.mesh.extents, [0.04, 0.04, 0.1], rtol=1e-9)
 
 
+def test_urdf_defaults_and_primitive_resolution(tmp_path):
+    """Without <origin> an element sits at the link's origin; a mesh without ``scale`` keeps its size;
+    a sphere is a level-3 icosphere (1,280 faces) and a cylinder has 32 sides (128 faces)."""
+    trimesh.creation.box(extents=(1.0, 2.0, 4.0)).export(tmp_path / "m.obj")
+    (tmp_path / "plain.urdf").write_text("<robot><link name='a'><collision><geometry><mesh filename='m.obj'/>"
+                                         "</geometry></collision></link></robot>")
+    plain = load_urdf(tmp_path / "plain.urdf")
+    np.testing.assert_allclose(plain.mesh.bounds, [[-0.5, -1.0, -2.0], [0.5, 1.0, 2.0]], atol=1e-12)
+    (tmp_path / "ball.urdf").write_text("<robot><link name='a'><visual><geometry><sphere radius='0.5'/></geometry>"
+                                        "</visual></link></robot>")
+    (tmp_path / "can.urdf").write_text("<robot><link name='a'><visual><geometry><cylinder radius='0.5' length='2'/>"
+                                       "</geometry></visual></link></robot>")
+    assert len(load_urdf(tmp_path / "ball.urdf").mesh.faces) == 1280
+    assert len(load_urdf(tmp_path / "can.urdf").mesh.faces) == 128
+
+
 def test_urdf_mesh_scale_and_package_paths(tmp_path):
     (tmp_path / "pkg" / "meshes").mkdir(parents=True)
     (tmp_path / "pkg" / "urdf").mkdir()
@@ -144,6 +160,22 @@ def test_urdf_mesh_scale_and_package_paths(tmp_path):
      "box size must be 3 finite numbers"),
     ("<robot><link name='a'><visual><geometry><capsule radius='1' length='1'/></geometry></visual></link></robot>",
      "expected mesh, box, sphere or cylinder"),
+    ("<robot><link name='a'><visual><geometry></geometry></visual></link></robot>",
+     r"bad.urdf': link 'a' visual 1 has an empty <geometry>\.$"),
+    ("<robot><link name='a'><collision><geometry><mesh/></geometry></collision></link></robot>",
+     r"bad.urdf': link 'a' collision 1 has a <mesh> without a filename\.$"),
+    ("<robot><link name='a'><visual><geometry><box/></geometry></visual></link></robot>",
+     r"^link 'a' visual 1 box size must be 3 finite numbers; the attribute is missing\.$"),
+    ("<robot><link name='a'><visual><geometry><sphere/></geometry></visual></link></robot>",
+     r"^link 'a' visual 1 radius must be 1 finite number; the attribute is missing\.$"),
+    ("<robot><link name='a'><visual><geometry><cylinder radius='1'/></geometry></visual></link></robot>",
+     r"^link 'a' visual 1 length must be 1 finite number; the attribute is missing\.$"),
+    ("<robot><link name='a'><visual><geometry><cylinder length='1'/></geometry></visual></link></robot>",
+     r"^link 'a' visual 1 radius must be 1 finite number; the attribute is missing\.$"),
+    ("<robot><link name='a'><visual><origin xyz='1 2'/><geometry><box size='1 1 1'/></geometry></visual></link></robot>",
+     r"^link 'a' visual 1 origin xyz must be 3 finite numbers; got '1 2'\.$"),
+    ("<robot><link name='a'><visual><origin rpy='0 nan 0'/><geometry><box size='1 1 1'/></geometry></visual></link>"
+     "</robot>", r"^link 'a' visual 1 origin rpy must be 3 finite numbers; got '0 nan 0'\.$"),
 ])
 def test_bad_urdf_files_are_named(tmp_path, text, message):
     path = tmp_path / "bad.urdf"

@@ -223,3 +223,31 @@ def test_compiled_ellipsoid_resistance_equals_the_numpy_reference():
         np.testing.assert_allclose(ray_exits(c, S, level, P, FLAT_TOLERANCE, SPAN_TOLERANCE),
                                    _ray_exits(c, S, level, P), rtol=1e-9, atol=1e-12)
     assert zeros > 0  # flat grasps and grasps whose origin is outside are among them
+
+
+def test_polyhedral_l1_resistance_is_the_ray_in_the_hull_of_all_contact_forces():
+    """norm="l1": the GWS is the hull of the union of the contacts' pyramid wrench sets, so the
+    resistance to u is the largest t with -t u a convex combination of {0} and every contact's edge wrenches fmax_i G_i e_ij:
+    a linear program written here (HiGHS) over the combination weights."""
+    from scipy.optimize import linprog
+
+    g = random_grasps(1, contacts=4, seed=11)[0]
+    U = _unit(np.random.default_rng(6), 5)
+    sides = 6
+    got = eg.resistance(g, U, "polyhedral", sides=sides, norm="l1").resistance
+    vertices = [np.zeros(6)]
+    for p, n, t1, mu, fmax in zip(g.relative_points, g.normals, g.tangents, g.friction, g.max_force):
+        t1 = (t1 - (t1 @ n) * n) / np.linalg.norm(t1 - (t1 @ n) * n)
+        t2 = np.cross(n, t1)
+        G = np.vstack([np.eye(3), float(g.torque_scale) * np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]],
+                                                                      [-p[1], p[0], 0]])])
+        for a in 2 * np.pi * np.arange(sides) / sides:
+            vertices.append(fmax * G @ (n + mu * (np.cos(a) * t1 + np.sin(a) * t2)))
+    V = np.array(vertices).T  # (6, K)
+    expected = []
+    for u in U:  # max t: V lam = -t u, sum lam = 1, lam >= 0
+        A_eq = np.vstack([np.hstack([V, u[:, None]]), np.r_[np.ones(V.shape[1]), 0.0]])
+        done = linprog(np.r_[np.zeros(V.shape[1]), -1.0], A_eq=A_eq, b_eq=np.r_[np.zeros(6), 1.0], bounds=(0, None))
+        expected.append(-done.fun)
+    assert max(expected) > 0
+    np.testing.assert_allclose(got, expected, rtol=1e-7, atol=1e-9)

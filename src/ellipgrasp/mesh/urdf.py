@@ -40,8 +40,12 @@ def _root(path: str) -> ElementTree.Element:
 
 
 def _numbers(text: str | None, count: int, default: tuple[float, ...], where: str) -> np.ndarray:
-    """``count`` finite numbers from a URDF attribute (``default`` when absent); a scale may be one number."""
+    """``count`` finite numbers from a URDF attribute (``default`` when absent; an empty ``default``: the
+    attribute is required); a scale may be one number."""
+    expected = f"{count} finite number{'s' if count > 1 else ''}"
     if text is None:
+        if not default:
+            raise ValueError(f"{where} must be {expected}; the attribute is missing.")
         return np.asarray(default, dtype=float)
     try:
         values = np.asarray([float(word) for word in text.split()], dtype=float)
@@ -50,7 +54,7 @@ def _numbers(text: str | None, count: int, default: tuple[float, ...], where: st
     if count == 3 and values.shape == (1,):
         values = np.repeat(values, 3)
     if values.shape != (count,) or not np.all(np.isfinite(values)):
-        raise ValueError(f"{where} must be {count} finite numbers; got {text!r}.")
+        raise ValueError(f"{where} must be {expected}; got {text!r}.")
     return values
 
 
