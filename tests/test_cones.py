@@ -248,3 +248,18 @@ def test_model_fit_largest_gap_of_the_single_ellipsoid(mu):
 
     expected = _largest_gap_brute(0.75, mu / np.sqrt(2), 0.25, mu)
     assert model_fit("single", mu, max_force=3.0)["largest_gap"] == pytest.approx(expected, rel=2e-3)
+
+
+def test_model_fit_of_models_that_hold_or_miss_the_cone():
+    """A custom ellipsoid that holds the whole truncated cone fills it (share 1, no gap, some of it
+    outside); one entirely above the max force holds nothing of it (share 0, gap 1, no lowest force);
+    the defaults are friction 0.5, max force 1 and 20,001 samples."""
+    from ellipgrasp.cones import model_fit
+
+    holds = model_fit(EllipsoidCone("custom", ((0.5, 2.0, 0.75),)), 0.5)  # covers f_n in [-0.25, 1.25], radius >= 1.1
+    assert holds["volume_share"] == pytest.approx(1.0, abs=1e-12) and holds["largest_gap"] == 0.0
+    assert holds["outside_share"] > 1.0 and holds["lowest_force"] == 0.0
+    misses = model_fit(EllipsoidCone("custom", ((3.0, 1.0, 1.0),)), 0.5)  # f_n in [2, 4]: above the cone
+    assert misses["volume_share"] == 0.0 and misses["largest_gap"] == 1.0 and misses["lowest_force"] is None
+    assert model_fit("paper") == model_fit("paper", 0.5, max_force=1.0, samples=20001)
+    assert model_fit("paper") != model_fit("paper", 0.6) and model_fit("single", max_force=1.0) == model_fit("single", 0.5)

@@ -178,7 +178,8 @@ def model_fit(cone: Any, friction: float = 0.5, max_force: float = 1.0, samples:
     edge = np.linspace(0.0, 1.0, 401)[:, None]
     outline = np.concatenate([edge * [max_force, mu[0] * max_force], [max_force, 0.0] + edge * [0.0, mu[0] * max_force]])
     inside = outline[:, 1] <= np.interp(outline[:, 0], h, np.where(present, radius, -1.0)) + 1e-12
-    gaps = np.min(np.linalg.norm(outline[:, None, :] - profile[None], axis=-1), axis=1)
+    gaps = (np.min(np.linalg.norm(outline[:, None, :] - profile[None], axis=-1), axis=1) if present.any()
+            else np.full(len(outline), max_force))  # no section at all: the whole cone is a gap
     return {
         "ellipsoids": cone.count,
         "volume_share": float(np.trapezoid(area_in, h) / cone_volume),
