@@ -4,6 +4,7 @@ DuckDB and Dask, summaries, failures and the command line."""
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -504,3 +505,58 @@ def test_planned_grasps_stack_with_their_centres_and_contact_kinds():
         for name in ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "torsion",
                      "soft"):
             np.testing.assert_array_equal(getattr(batch, name)[k], getattr(single, name), err_msg=name)
+
+
+def test_summary_statistics_and_their_text():
+    """_stats: rows, the force-closure share and numpy's linear quantiles, by hand for the qualities
+    (-0.1, 0.2, 0.3, 0.5): q10 at position 0.3 is -0.01, q50 0.25, q90 at 2.7 is 0.44; no rows give
+    None. The text: one line per object ('-' for missing values), '... N more objects' past the
+    limit, the overall line, then the failed objects."""
+    from ellipgrasp.dataset.reading import _stats
+
+    stats = _stats(np.array([True, False, True, True]), np.array([0.5, -0.1, 0.2, 0.3]))
+    assert stats == pytest.approx({"rows": 4, "force_closure_share": 0.75, "quality_q10": -0.01, "quality_q50": 0.25,
+                                   "quality_q90": 0.44})
+    empty = _stats(np.array([], dtype=bool), np.array([]))
+    assert empty == {"rows": 0, "force_closure_share": None, "quality_q10": None, "quality_q50": None,
+                     "quality_q90": None}
+    result = {"objects": [{"object_id": "a", "status": "ok", **stats}, {"object_id": "b", "status": "ok", **empty},
+                          {"object_id": "c", "status": "failed", "error": "boom"}], "overall": stats}
+    lines = [line.rstrip() for line in ds.format_summary(result, limit=1).splitlines()]
+    assert lines == ["object              rows  force closure  quality q10  quality q50  quality q90",
+                     "------------------  ----  -------------  -----------  -----------  -----------",
+                     "a                   4     75.0 %         -0.01        0.25         0.44",
+                     "... 1 more objects",
+                     "all 2 objects       4     75.0 %         -0.01        0.25         0.44",
+                     "failed: c: boom"]
+    assert [line.split()[:3] for line in ds.format_summary(result).splitlines()[2:4]] == [["a", "4", "75.0"],
+                                                                                          ["b", "0", "-"]]
+    assert ds.format_summary(result).splitlines()[3].split()[1:] == ["0", "-", "-", "-", "-"]
+
+
+def test_a_folder_of_another_run_is_refused_by_its_first_difference_and_cleared_on_overwrite(tmp_path):
+    """prepare_folder: a folder whose run.json differs names the first differing setting (schema,
+    sources, then each option) or says the record is unreadable; with overwrite it removes the data
+    set's own files (Parquet, partial files, manifest, run.json) and nothing else."""
+    from ellipgrasp.dataset.resume import prepare_folder
+
+    record = {"schema_version": 3, "sources": ["box"], "options": {"friction": 0.5, "seed": 0}}
+    out = str(tmp_path / "set")
+    assert prepare_folder(out, record, overwrite=False) is False
+    assert prepare_folder(out, record, overwrite=False) is True  # the same record: resume
+    for other, words in (({**record, "schema_version": 2}, "schema_version 3 (now 2)"),
+                         ({**record, "sources": ["cone"]}, "sources ['box'] (now ['cone'])"),
+                         ({**record, "options": {"friction": 0.7, "seed": 0}}, "option friction 0.5 (now 0.7)"),
+                         ({**record, "options": {"friction": 0.5, "seed": 0, "extra": 1}}, "option extra None (now 1)")):
+        with pytest.raises(ValueError, match=rf"holds a data set made with other settings \({re.escape(words)}\)"):
+            prepare_folder(out, other, overwrite=False)
+    objects = tmp_path / "set" / "objects"
+    for name in ("a.parquet", "b.parquet.partial-7", "notes.txt"):
+        (objects / name).write_text("x")
+    (tmp_path / "set" / "manifest.json").write_text("{}")
+    (tmp_path / "set" / "run.json").write_text("not json")
+    with pytest.raises(ValueError, match=r"\(its run.json is unreadable\)"):
+        prepare_folder(out, record, overwrite=False)
+    assert prepare_folder(out, record, overwrite=True) is False
+    assert sorted(os.listdir(objects)) == ["notes.txt"]
+    assert sorted(os.listdir(tmp_path / "set")) == ["objects", "run.json"]
