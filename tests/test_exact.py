@@ -116,3 +116,22 @@ def test_compiled_search_equals_the_numpy_reference(case):
     np.testing.assert_allclose(fast.direction, slow.direction, rtol=1e-9, atol=1e-9)
     alone = evaluate(g[3], "exact", **options)
     assert float(alone.epsilon) == pytest.approx(float(fast.epsilon[3]), rel=1e-12, abs=1e-12)
+
+
+def test_search_directions_defaults_seed_and_shapes():
+    """search_directions returns (..., starts) values and (..., starts, D) unit directions, each value
+    the support function at its direction; the defaults are 2,000 samples, 6 starts, 120 rounds and
+    seed 0 (the same answer as passing them), and the seed decides the samples."""
+    g = random_grasps(6, 4, seed=12).reshape(2, 3)
+    values, directions = search_directions(g)
+    assert values.shape == (2, 3, 6) and directions.shape == (2, 3, 6, 6)
+    np.testing.assert_allclose(np.linalg.norm(directions, axis=-1), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(values, support_function(g, directions), rtol=1e-12, atol=1e-15)
+    same = search_directions(g, "linf", "wrench", samples=2000, starts=6, rounds=120, seed=0)
+    np.testing.assert_array_equal(values, same[0])
+    np.testing.assert_array_equal(directions, same[1])
+    assert not np.array_equal(search_directions(g, seed=1)[1], directions)
+    with pytest.raises(ValueError, match=r"^norm must be one of"):
+        search_directions(g, norm="l2")
+    with pytest.raises(ValueError, match=r"^norm must be one of"):
+        support_function(g, directions, norm="l2")

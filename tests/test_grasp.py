@@ -146,3 +146,15 @@ def test_object_arrays_of_python_numbers_are_read_exactly():
     assert g.points.dtype == np.float64 and g.points.tolist() == [[2.0**70, 0.25, 0.0]]
     with pytest.raises(ValueError, match=r"points must be an array of real numbers; got an element of type str\."):
         Grasp(np.array([[1, "x", 0]], dtype=object), [[0.0, 0.0, 1.0]], 0.5)
+
+
+def test_repr_names_kind_contacts_batch_and_soft_contacts():
+    """repr: spatial or planar, the contact count, the batch shape and, where there are any, how many
+    contacts of the batch are soft."""
+    spatial = Grasp(np.zeros((3, 4, 3)) + np.arange(4)[:, None], np.tile([0.0, 0.0, 1.0], (3, 4, 1)), 0.5)
+    assert repr(spatial) == "Grasp(spatial, contacts=4, batch_shape=(3,))"
+    soft = Grasp([[0, 0, 1.0], [0, 0, -1.0]], [[0, 0, -1.0], [0, 0, 1.0]], 0.5, contact=["soft", "hard"],
+                 torsion=[0.01, 0.0])
+    assert repr(soft) == "Grasp(spatial, contacts=2, batch_shape=(), soft contacts=1)"
+    planar = Grasp([[0, 1.0], [0, -1.0]], [[0, -1.0], [0, 1.0]], 0.5)
+    assert repr(planar) == "Grasp(planar, contacts=2, batch_shape=())"
