@@ -125,3 +125,41 @@ def test_study_verdicts_and_ratios_from_results():
     assert ratios["zero_directions"] == 1 and ratios["zero_failed"] == 1 and ratios["min"] == pytest.approx(0.9)
     rows = {row[0]: row[1:] for row in _verdict_rows([holds, fails])}
     assert rows["exact"] == ["2 / 2", 0, 0] and rows["ellipsoid"] == ["1 / 2", 1, 0]
+
+
+def _rotation(axis, angle):
+    """Rotation matrix about a coordinate axis (0, 1, 2) by angle (right-handed)."""
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = [k for k in range(3) if k != axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+def test_slip_and_motion_of_poses_in_closed_form():
+    """contact_slip and contact_motion on hand-made poses of a two-contact scene (a soft contact at the
+    origin pushing along +z, a hard one at (1, 0, 0) pushing along -x; extent 2): a translation v
+    slips each contact by v's part across its normal (largest |(0, 0.2, 0.3)| = 0.3606) and moves them
+    by |v|; a turn by 0.1 about z (after a first pose turned about x) spins the soft contact by 0.1
+    (times the extent) and slips the hard one by sin 0.1; a turn about x moves neither contact."""
+    from types import SimpleNamespace
+
+    from ellipgrasp.physics.check import contact_motion, contact_slip
+
+    scene = SimpleNamespace(points=np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+                            normals=np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]]), extent=2.0,
+                            grasp=SimpleNamespace(soft=np.array([True, False])))
+    R0, p0, v = _rotation(0, 0.4), np.array([0.3, -0.2, 0.1]), np.array([0.1, 0.2, 0.3])
+    # a translation of the posed object: every material point moves by v
+    assert contact_slip(scene, p0, R0, p0 + v, R0) == pytest.approx(np.hypot(0.2, 0.3) / 2, rel=1e-12)
+    assert contact_motion(scene, p0, R0, p0 + v, R0) == pytest.approx(np.linalg.norm(v) / 2, rel=1e-12)
+    # from the identity pose, a turn by 0.1 about z (the soft contact's normal, through it)
+    Rz = _rotation(2, 0.1)
+    assert contact_slip(scene, np.zeros(3), np.eye(3), np.zeros(3), Rz) == pytest.approx(0.1, rel=1e-9)
+    assert contact_motion(scene, np.zeros(3), np.eye(3), np.zeros(3), Rz) == pytest.approx(0.1, rel=1e-9)
+    hard_only = SimpleNamespace(**{**vars(scene), "grasp": SimpleNamespace(soft=np.array([False, False]))})
+    assert contact_slip(hard_only, np.zeros(3), np.eye(3), np.zeros(3), Rz) == pytest.approx(np.sin(0.1) / 2, rel=1e-9)
+    # a turn about x leaves both contact points where they are and spins no normal
+    assert contact_slip(scene, np.zeros(3), np.eye(3), np.zeros(3), _rotation(0, 0.3)) == pytest.approx(0.0, abs=1e-15)
+    # the turn is measured from the first pose: R = Rz(0.2) R0 turns by 0.2 about z, not by R's own angle
+    assert contact_slip(scene, np.zeros(3), R0, np.zeros(3), Rz @ Rz @ R0) == pytest.approx(0.2, rel=1e-9)
