@@ -251,3 +251,22 @@ def test_polyhedral_l1_resistance_is_the_ray_in_the_hull_of_all_contact_forces()
         expected.append(-done.fun)
     assert max(expected) > 0
     np.testing.assert_allclose(got, expected, rtol=1e-7, atol=1e-9)
+
+
+def test_holding_solver_on_an_antipodal_pair_in_closed_form():
+    """Two opposed hard contacts at (+-R, 0, 0), max force 2000 N (far from 1, so the unit scaling is
+    exercised): a sideways disturbance w along y is held by w / 2 at each contact, squeezed at the
+    max force, so the margin is mu fmax - w / 2 and the normal forces are (fmax, fmax); a push along x
+    beyond fmax - fmin (min force 1500 N) cannot be applied by the normal bounds (NaN)."""
+    fmax, fmin = 2000.0, 1500.0
+    from ellipgrasp.methods.resistance import holding_solver
+
+    pair = eg.Grasp(POINTS, NORMALS, MU, fmax, fmin, torque_scale=GAMMA)
+    solve = holding_solver(pair)
+    margin, forces = solve(np.array([0.0, 300.0, 0.0, 0.0, 0.0, 0.0]))
+    assert margin == pytest.approx(MU * fmax - 150.0, rel=1e-6)
+    np.testing.assert_allclose(forces, [fmax, fmax], rtol=1e-6)
+    margin, forces = solve(np.array([fmax - fmin + 100.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    assert np.isnan(margin) and forces.shape == (2,) and np.all(np.isnan(forces))
+    with pytest.raises(ValueError, match=r"^grasp must be one grasp \(batch shape \(\)\); index a batch first\.$"):
+        holding_solver(random_grasps(2, 3))
