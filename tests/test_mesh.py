@@ -387,3 +387,24 @@ def test_bunny_object_is_named():
     from ellipgrasp.mesh import bunny_object
 
     assert bunny_object().name == "Stanford bunny (pybullet_data/bunny.obj)"
+
+
+def test_surface_normals_pick_the_nearest_face_and_break_ties_by_the_normal():
+    """surface_normals on the L prism: a point midway between its bottom and top caps takes the cap
+    whose inward normal is nearer the given one (distance 0.25 either way); a point of the notch,
+    (2, 1.3), is 0.3 off the mesh (above the bar), but on the convex hull (hull=True) its nearest face
+    is the slanted one through (3, 1) and (1, 2), the line x + 2 y = 5: distance 0.4 / sqrt 5, at
+    (2.08, 1.46), inward normal -(1, 2, 0) / sqrt 5."""
+    from ellipgrasp.mesh.cloud import surface_normals
+
+    obj = mesh_object(l_prism(), "L")
+    points = np.array([[2.0, 0.5, 0.25], [2.0, 0.5, 0.25], [2.0, 1.3, 0.25]])
+    given = np.array([[0.1, 0.0, 1.0], [0.0, 0.1, -1.0], [0.0, -1.0, 0.0]])
+    found, distance, nearest = surface_normals(obj, points, given)
+    np.testing.assert_allclose(found[:2], [[0, 0, 1], [0, 0, -1]], atol=1e-12)
+    np.testing.assert_allclose(distance, [0.25, 0.25, 0.3], atol=1e-12)
+    np.testing.assert_allclose(nearest[:2], [[2.0, 0.5, 0.0], [2.0, 0.5, 0.5]], atol=1e-12)
+    found, distance, nearest = surface_normals(obj, points[2:], given[2:], hull=True)
+    np.testing.assert_allclose(found, [[-1 / np.sqrt(5), -2 / np.sqrt(5), 0.0]], atol=1e-12)
+    np.testing.assert_allclose(distance, [0.4 / np.sqrt(5)], rtol=1e-12)
+    np.testing.assert_allclose(nearest, [[2.08, 1.46, 0.25]], atol=1e-12)
