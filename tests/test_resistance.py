@@ -270,3 +270,29 @@ def test_holding_solver_on_an_antipodal_pair_in_closed_form():
     assert np.isnan(margin) and forces.shape == (2,) and np.all(np.isnan(forces))
     with pytest.raises(ValueError, match=r"^grasp must be one grasp \(batch shape \(\)\); index a batch first\.$"):
         holding_solver(random_grasps(2, 3))
+
+
+def test_ellipsoid_resistance_inside_a_flat_gws_span():
+    """The antipodal pair's model ellipsoids are flat (no torque about the contacts' axis): along a
+    direction inside their span the ray leaves each at the root of (t p - c)^T S^+ (t p - c) = m,
+    solved here with the pseudo-inverse on the span (p = -u, the smallest over the four combinations);
+    the numpy reference and the compiled kernel both give it."""
+    from ellipgrasp.methods.gws import gws_ellipsoids
+
+    pair = _pair()
+    U = _unit(np.random.default_rng(13), 6)
+    U[:, 3] = 0.0
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    c, S, _ = gws_ellipsoids(pair)  # (J, 6), (J, 6, 6)
+    expected = []
+    for u in U:
+        exits = []
+        for cj, Sj in zip(c, S):
+            Sp = np.linalg.pinv(Sj, rcond=1e-10, hermitian=True)
+            p = -u  # (t p - c)^T Sp (t p - c) = 2: a t^2 - 2 b t + e - 2 = 0
+            a, b, e = p @ Sp @ p, p @ Sp @ cj, cj @ Sp @ cj
+            exits.append((b + np.sqrt(b * b - a * (e - 2.0))) / a)
+        expected.append(min(exits))
+    for kernel in ("numpy", "numba"):
+        got = eg.resistance(pair, U, "ellipsoid", kernel=kernel).resistance
+        np.testing.assert_allclose(got, expected, rtol=1e-9)
