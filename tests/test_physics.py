@@ -163,3 +163,29 @@ def test_slip_and_motion_of_poses_in_closed_form():
     assert contact_slip(scene, np.zeros(3), np.eye(3), np.zeros(3), _rotation(0, 0.3)) == pytest.approx(0.0, abs=1e-15)
     # the turn is measured from the first pose: R = Rz(0.2) R0 turns by 0.2 about z, not by R's own angle
     assert contact_slip(scene, np.zeros(3), R0, np.zeros(3), Rz @ Rz @ R0) == pytest.approx(0.2, rel=1e-9)
+
+
+def test_contacts_moved_onto_the_hull_faces_keep_the_grasp_and_report_the_normals_change():
+    """_on_faces on the L prism: contacts on its faces keep their points, take the faces' inward
+    normals (the largest change, 10 degrees, reported), and keep friction, bounds, torque scale,
+    centre, contact kinds and torsion; a contact 0.25 inside the solid is named with its distance."""
+    from test_mesh import l_prism
+
+    from ellipgrasp.mesh import mesh_object
+    from ellipgrasp.physics.scene import _on_faces
+
+    obj = mesh_object(l_prism(), "L")
+    tilt = np.radians(10.0)
+    grasp = eg.Grasp([[3.0, 0.5, 0.25], [0.0, 1.0, 0.25]], [[-np.cos(tilt), np.sin(tilt), 0.0], [1.0, 0.0, 0.0]],
+                     [0.4, 0.6], [2.0, 3.0], [0.1, 0.0], torque_scale=0.7, center=[1.0, 0.5, 0.2],
+                     contact=["soft", "hard"], torsion=[0.02, 0.0])
+    moved, deviation = _on_faces(obj, grasp, extent=3.0, tolerance=1e-4)
+    assert deviation == pytest.approx(10.0, rel=1e-9)
+    np.testing.assert_allclose(moved.points, grasp.points, atol=1e-12)
+    np.testing.assert_allclose(moved.normals, [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], atol=1e-12)
+    for name in ("friction", "max_force", "min_force", "torque_scale", "center", "soft", "torsion"):
+        np.testing.assert_array_equal(getattr(moved, name), getattr(grasp, name), err_msg=name)
+    inside = eg.Grasp([[3.0, 0.5, 0.25], [1.5, 0.5, 0.25]], [[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]], 0.5)
+    with pytest.raises(ValueError, match=r"^contact 2 lies 0\.25 from the surface of L \(at most 0\.0001 x its "
+                                         r"extent\); the fingertip would not touch it there\.$"):
+        _on_faces(obj, inside, extent=3.0, tolerance=1e-4)
