@@ -141,3 +141,33 @@ def test_show_draws_the_jaws_of_a_parallel_jaw_plan(tmp_path, capsys):
     plan.write_text(json.dumps(item))
     assert main(["show", "capsule", "--grasp", str(plan), "--png", str(tmp_path / "bad.png")]) == 2
     assert "jaw 'axis' and 'approach' must be non-zero" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name, bad", [("max_width", 0.0), ("friction", -0.5), ("max_force", 0.0), ("top", 0),
+                                       ("time_budget", -1.0), ("rounds", 0), ("batch", 63), ("parents", 0),
+                                       ("children", 0), ("check", "yes"), ("seed", -1), ("rerank", 0),
+                                       ("torsion", -0.001), ("objective", "best")])
+def test_jaw_options_name_each_bad_value(name, bad):
+    """Every JawOptions field is checked, and its error starts with the field's name."""
+    from ellipgrasp.mesh.jaw_planning import JawOptions
+
+    with pytest.raises(ValueError, match=rf"^{name} must"):
+        JawOptions(**{"max_width": 0.2, name: bad})
+
+
+def test_jaw_options_store_plain_python_values():
+    """numpy scalars and ints given for floats are stored as the Python types the planner expects
+    (they are written to JSON and compared), and the defaults are kept."""
+    from ellipgrasp.mesh.jaw_planning import JawOptions
+
+    o = JawOptions(max_width=np.float32(0.25), friction=1, max_force=np.int64(4), top=np.int64(3), time_budget=1,
+                   rounds=np.int64(2), batch=np.int64(128), parents=np.int64(4), children=np.int64(5),
+                   check=np.bool_(False), seed=np.int64(4), rerank=np.int64(6))
+    expected = {"max_width": (float, 0.25), "friction": (float, 1.0), "max_force": (float, 4.0), "top": (int, 3),
+                "time_budget": (float, 1.0), "rounds": (int, 2), "batch": (int, 128), "parents": (int, 4),
+                "children": (int, 5), "check": (bool, False), "seed": (int, 4), "rerank": (int, 6)}
+    for name, (kind, value) in expected.items():
+        assert type(getattr(o, name)) is kind and getattr(o, name) == value, name
+    default = JawOptions(max_width=0.2)
+    assert (default.rounds, default.seed, default.batch, default.objective) == (None, 0, 4096, "refined")
+    assert JawOptions(max_width=0.2, seed=None).seed is None  # a fresh random stream
