@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test lint docs fuzz install browser clean
+.PHONY: demo test lint docs fuzz mutate install browser clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,13 @@ docs: $(BIN)/.installed
 fuzz: $(BIN)/.installed
 	HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_properties.py
 	$(BIN)/python benchmarks/fuzz_cli.py --examples 2000 --meshes 300 --seed 0
+
+# Mutation testing (mutmut, the `mutate` extra) of the core, the methods, meshes, planning, data sets and
+# physics: the kill rate per module and the survivors (hours on 2 cores; results are kept in
+# build/mutation, so a second run goes on where the first stopped). Report: docs/mutation.md.
+mutate: $(BIN)/.installed
+	$(BIN)/python -m pip install -q -e ".[mutate]"
+	$(BIN)/python benchmarks/mutate.py $(MUTATE_ARGS)
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache docs/api

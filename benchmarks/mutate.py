@@ -1,0 +1,162 @@
+"""Mutation testing of the library's core (``make mutate``): mutmut plants small bugs (a flipped sign,
+``<`` for ``<=``, a changed constant, a dropped argument) one at a time and runs the tests that reach
+the mutated function; a mutant no test notices "survives". Prints the kill rate per module and the
+survivors, and writes them to ``build/mutation/report.md``.
+
+mutmut runs in a copy of the project (``build/mutation``), so the working tree is never touched; its
+results are kept there, and a second run tests only mutants without a result (``--fresh`` starts
+over). Numba-compiled functions (decorated with ``@njit``) are not mutated: mutmut leaves decorated
+functions alone, and a kernel mutant would need its own compilation (minutes); the kernels are held to
+the numpy reference by tests/test_kernels.py and benchmarks/verify_kernels.py instead.
+
+Usage: python benchmarks/mutate.py [--minutes N] [--fresh] [--survivors] [--report-only] [PATTERN ...]
+  PATTERN: mutant names to run, fnmatch style (default every mutant), e.g. "ellipgrasp.wrench.*";
+  --survivors: run the survivors so far again (after adding tests).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+WORK = ROOT / "build" / "mutation"
+
+#: The modules under test (the issue's list: the grasp, wrench and cone models, the methods, meshes,
+#: sampling and planning, and the soft-contact, data-set and physics work).
+MUTATE = ["src/ellipgrasp/grasp.py", "src/ellipgrasp/wrench.py", "src/ellipgrasp/cones.py", "src/ellipgrasp/units.py",
+          "src/ellipgrasp/_validate.py", "src/ellipgrasp/evaluation.py", "src/ellipgrasp/result.py",
+          "src/ellipgrasp/methods/*", "src/ellipgrasp/mesh/*", "src/ellipgrasp/dataset/*", "src/ellipgrasp/physics/*"]
+
+#: The tests mutmut may run: all but the ones that check pages, layout and the browser view, or run the
+#: paper's studies (they call the library in subprocesses, which never see a mutant, or take minutes).
+TESTS = ["tests", "--ignore=tests/test_docs.py", "--ignore=tests/test_layout.py", "--ignore=tests/test_view.py",
+         "--ignore=tests/test_reproduce.py", "-m", "not slow"]
+
+#: What the tests read besides the sources and tests.
+ALSO_COPY = ["README.md", "CONTRIBUTING.md", "docs", "examples", "benchmarks"]
+
+def _status(code: int | None) -> str:
+    """mutmut's name for a mutant's exit code ("interrupted" and None: not run)."""
+    from mutmut.stats import status_by_exit_code
+
+    return "not run" if code in (None, 2) else status_by_exit_code[code]
+
+
+def _config() -> str:
+    listed = lambda items: "[" + ", ".join(json.dumps(item) for item in items) + "]"
+    return ("\n[tool.mutmut]\n"
+            'source_paths = ["src/"]\n'
+            f"only_mutate = {listed(MUTATE)}\n"
+            f"also_copy = {listed(ALSO_COPY)}\n"
+            f"pytest_add_cli_args_test_selection = {listed(TESTS)}\n"
+            'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q", "-x"]\n')
+
+
+def prepare(fresh: bool) -> None:
+    """The copy mutmut works in: sources (with their numba caches, so the kernels load instead of
+    compiling), tests, pages, and pyproject.toml with the [tool.mutmut] section."""
+    if fresh and WORK.exists():
+        shutil.rmtree(WORK)
+    WORK.mkdir(parents=True, exist_ok=True)
+    for name in ["src", "tests", *ALSO_COPY]:
+        source, target = ROOT / name, WORK / name
+        if source.is_dir():
+            shutil.copytree(source, target, dirs_exist_ok=True, ignore=shutil.ignore_patterns("*.egg-info"))
+        else:
+            shutil.copy2(source, target)
+    (WORK / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text() + _config())
+
+
+def run(patterns: list[str], minutes: float | None) -> int:
+    """``mutmut run`` in the copy; interrupted (its results so far kept) after ``minutes``."""
+    mutmut = Path(sys.executable).with_name("mutmut")
+    process = subprocess.Popen([str(mutmut), "run", "--max-children", str(os.cpu_count() or 2), *patterns], cwd=WORK,
+                               start_new_session=True)
+    try:
+        process.wait(None if minutes is None else minutes * 60)
+    except subprocess.TimeoutExpired:
+        print(f"mutate: {minutes} minutes are up; stopping mutmut (its results so far are kept)", file=sys.stderr)
+        os.killpg(process.pid, signal.SIGINT)
+        try:
+            process.wait(120)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+    return process.returncode or 0
+
+
+def results() -> dict[str, dict[str, str]]:
+    """module -> {mutant name: status}, from mutmut's per-file records (mutants/**/*.py.meta)."""
+    table: dict[str, dict[str, str]] = collections.defaultdict(dict)
+    for meta in sorted((WORK / "mutants").rglob("*.py.meta")):
+        module = str(meta.relative_to(WORK / "mutants" / "src")).removesuffix(".py.meta").replace("/", ".")
+        codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
+        for name, code in codes.items():
+            table[module][name] = _status(code)
+    return table
+
+
+def report(table: dict[str, dict[str, str]]) -> str:
+    """The kill rate per module (killed, timed out and crashed, over those and the survivors and the
+    mutants no test reaches; mutants not run yet are left out) and the survivors by function."""
+    lines = [f"Mutation run of {time.strftime('%Y-%m-%d')} (python benchmarks/mutate.py)", "",
+             "| module | mutants | killed | survived | no tests | not run | kill rate |", "|---|---|---|---|---|---|---|"]
+    survivors: dict[str, dict[str, list[int]]] = collections.defaultdict(lambda: collections.defaultdict(list))
+    totals: collections.Counter = collections.Counter()
+    for module, statuses in sorted(table.items()):
+        counts = collections.Counter(statuses.values())
+        killed = counts["killed"] + counts["timeout"] + counts["segfault"]
+        missed = counts["survived"] + counts["no tests"] + counts["suspicious"]
+        totals.update(killed=killed, missed=missed, mutants=len(statuses), survived=counts["survived"],
+                      untested=counts["no tests"], pending=counts["not run"])
+        rate = f"{100 * killed / (killed + missed):.1f} %" if killed + missed else "-"
+        lines.append(f"| {module} | {len(statuses)} | {killed} | {counts['survived']} | {counts['no tests']} | "
+                     f"{counts['not run']} | {rate} |")
+        for name, status in sorted(statuses.items()):
+            if status in ("survived", "no tests", "suspicious"):
+                function, _, number = name.rpartition("__mutmut_")
+                survivors[function][status].append(int(number))
+    rate = f"{100 * totals['killed'] / (totals['killed'] + totals['missed']):.1f} %" if totals["missed"] else "-"
+    lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['survived']} | {totals['untested']} | "
+                 f"{totals['pending']} | {rate} |")
+    lines += ["", f"Survivors by function ({totals['missed']}; mutant numbers; `mutmut show NAME__mutmut_N` in "
+                  "build/mutation shows one):", ""]
+    for function, kinds in sorted(survivors.items()):
+        parts = [f"{len(numbers)} {kind} ({', '.join(map(str, sorted(numbers)))})" if kind != "no tests" else
+                 f"{len(numbers)} reached by no test" for kind, numbers in sorted(kinds.items())]
+        lines.append(f"- {function}: " + "; ".join(parts))
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("patterns", nargs="*", help="mutant names to run (fnmatch), default all")
+    parser.add_argument("--minutes", type=float, default=None, help="stop mutmut after this long (results kept)")
+    parser.add_argument("--fresh", action="store_true", help="forget earlier results and start over")
+    parser.add_argument("--survivors", action="store_true",
+                        help="run again only the mutants that survived so far (after new tests)")
+    parser.add_argument("--report-only", action="store_true", help="print the report of the results so far")
+    args = parser.parse_args(argv)
+    if not args.report_only:
+        patterns = list(args.patterns)
+        if args.survivors:
+            patterns += [name for statuses in results().values() for name, status in statuses.items()
+                         if status in ("survived", "no tests", "suspicious")]
+        prepare(args.fresh)
+        run(patterns, args.minutes)
+    text = report(results())
+    (WORK / "report.md").write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
