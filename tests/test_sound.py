@@ -81,3 +81,18 @@ def test_compiled_scalings_equal_the_numpy_reference(case):
     np.testing.assert_allclose(fast.quality, slow.quality, rtol=1e-5, atol=1e-9)
     alone = evaluate(g[7], "sound")
     assert float(alone.quality) == pytest.approx(float(fast.quality[7]), rel=1e-12, abs=1e-12)
+
+
+def test_rounding_margin_in_closed_form():
+    """The reported rounding margin is 1e-6 m R_W with R_W = sum_i fmax_i sqrt(1 + mu_i^2) ||G_i||_2:
+    for contacts at distance r from the centre, G_i = [I; gamma [p_i]x] has ||G_i||_2 =
+    sqrt(1 + gamma^2 r^2) (G^T G = (1 + gamma^2 r^2) I - gamma^2 p p^T), so for the tetrahedral grasp
+    at r = 2, gamma = 0.5, per-contact max forces and friction R_W = sqrt 2 sum_i fmax_i sqrt(1 + mu_i^2);
+    in force space ||G_i|| = 1."""
+    from ellipgrasp.testing import TETRAHEDRON
+
+    fmax, mu = np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.3, 0.5, 0.7, 0.9])
+    g = Grasp(2.0 * TETRAHEDRON, -TETRAHEDRON, mu, fmax, torque_scale=0.5)
+    radius = np.sum(fmax * np.sqrt(1 + mu**2))
+    assert float(evaluate(g, "sound").rounding_margin) == pytest.approx(1e-6 * 4 * np.sqrt(2) * radius, rel=1e-12)
+    assert float(evaluate(g, "sound", space="force").rounding_margin) == pytest.approx(1e-6 * 4 * radius, rel=1e-12)
