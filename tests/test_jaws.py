@@ -160,9 +160,10 @@ def test_jaw_options_store_plain_python_values():
     (they are written to JSON and compared), and the defaults are kept."""
     from ellipgrasp.mesh.jaw_planning import JawOptions
 
-    o = JawOptions(max_width=np.float32(0.25), friction=1, max_force=np.int64(4), top=np.int64(3), time_budget=1,
-                   rounds=np.int64(2), batch=np.int64(128), parents=np.int64(4), children=np.int64(5),
-                   check=np.bool_(False), seed=np.int64(4), rerank=np.int64(6))
+    given = {"max_width": np.float32(0.25), "friction": 1, "max_force": np.int64(4), "top": np.int64(3),
+             "time_budget": 1, "rounds": np.int64(2), "batch": np.int64(128), "parents": np.int64(4),
+             "children": np.int64(5), "check": np.bool_(False), "seed": np.int64(4), "rerank": np.int64(6)}
+    o = JawOptions(**given)  # only stored and checked: no search runs
     expected = {"max_width": (float, 0.25), "friction": (float, 1.0), "max_force": (float, 4.0), "top": (int, 3),
                 "time_budget": (float, 1.0), "rounds": (int, 2), "batch": (int, 128), "parents": (int, 4),
                 "children": (int, 5), "check": (bool, False), "seed": (int, 4), "rerank": (int, 6)}
