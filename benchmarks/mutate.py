@@ -76,7 +76,7 @@ def prepare(fresh: bool) -> None:
     (WORK / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text() + _config())
 
 
-def run(patterns: list[str], minutes: float | None) -> int:
+def run(patterns: list[str], minutes: float | None) -> None:
     """``mutmut run`` in the copy; interrupted (its results so far kept) after ``minutes``."""
     mutmut = Path(sys.executable).with_name("mutmut")
     process = subprocess.Popen([str(mutmut), "run", "--max-children", str(os.cpu_count() or 2), *patterns], cwd=WORK,
@@ -90,7 +90,6 @@ def run(patterns: list[str], minutes: float | None) -> int:
             process.wait(120)
         except subprocess.TimeoutExpired:
             os.killpg(process.pid, signal.SIGKILL)
-    return process.returncode or 0
 
 
 def results() -> dict[str, dict[str, str]]:

@@ -130,13 +130,17 @@ def _spatial_grasp():
                  torque_scale=0.8, center=center, tangents=np.cross(normals, [0.3, 0.5, 0.8]))
 
 
-def _pyramid_vertices(n, t1, mu, fmax, fmin, sides):
-    """Vertices of a truncated friction pyramid whose first edge lies along t1 (docs/conventions.md)."""
-    t1 = t1 - (t1 @ n) * n
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
+def _pyramid_edges(n, t1, mu, sides, stretch=1.0):
+    """(sides, 3) edge directions n + stretch mu (cos a t1' + sin a t2) of a friction pyramid whose
+    first edge lies along t1 projected on the tangent plane (docs/conventions.md), t2 = n x t1'."""
+    t1 = (t1 - (t1 @ n) * n) / np.linalg.norm(t1 - (t1 @ n) * n)
     angles = 2 * np.pi * np.arange(sides) / sides
-    edges = [n + mu * (np.cos(a) * t1 + np.sin(a) * t2) for a in angles]
+    return n + stretch * mu * (np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * np.cross(n, t1))
+
+
+def _pyramid_vertices(n, t1, mu, fmax, fmin, sides):
+    """Vertices of a truncated friction pyramid: both ends of each edge (the apex alone if fmin = 0)."""
+    edges = list(_pyramid_edges(n, t1, mu, sides))
     return ([fmin * e for e in edges] if fmin > 0 else [np.zeros(3)]) + [fmax * e for e in edges]
 
 
@@ -173,9 +177,7 @@ def _ray_bracket(grasp, direction, sides=64):
     for stretch in (1.0, 1.0 / np.cos(np.pi / sides)):
         columns = []
         for p, n, t, mu in zip(grasp.relative_points, grasp.normals, grasp.tangents, grasp.friction):
-            t1 = (t - (t @ n) * n) / np.linalg.norm(t - (t @ n) * n)
-            angles = 2 * np.pi * np.arange(sides) / sides
-            edges = n + stretch * mu * (np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * np.cross(n, t1))
+            edges = _pyramid_edges(n, t, mu, sides, stretch)
             columns.append(_spatial_map(p, float(grasp.torque_scale)) @ edges.T)
         m = len(columns)
         sums = np.hstack([np.kron(np.eye(m), np.ones(sides)), np.zeros((m, 1))])

@@ -184,7 +184,7 @@ def model_fit(cone: Any, friction: float = 0.5, max_force: float = 1.0, samples:
         "ellipsoids": cone.count,
         "volume_share": float(np.trapezoid(area_in, h) / cone_volume),
         "outside_share": float(np.trapezoid(area_out, h) / cone_volume),
-        "largest_gap": float(np.max(np.where(inside, 0.0, gaps)) / max_force) if present.any() else 1.0,
+        "largest_gap": float(np.max(np.where(inside, 0.0, gaps)) / max_force),
         "lowest_force": float(h[np.argmax(present)] / max_force) if present.any() else None,
     }
 
