@@ -263,3 +263,26 @@ def test_model_fit_of_models_that_hold_or_miss_the_cone():
     assert misses["volume_share"] == 0.0 and misses["largest_gap"] == 1.0 and misses["lowest_force"] is None
     assert model_fit("paper") == model_fit("paper", 0.5, max_force=1.0, samples=20001)
     assert model_fit("paper") != model_fit("paper", 0.6) and model_fit("single", max_force=1.0) == model_fit("single", 0.5)
+
+
+@pytest.mark.parametrize("a", [0.6, 1.5])
+def test_model_fit_largest_gap_at_the_top_corner(a):
+    """A low ellipsoid (o = 0.3, c = 0.5 in units of the max force) holds the apex but falls short of
+    the cone's top corner (1, mu): the largest gap is that corner's distance to the ellipse, by brute
+    force; at max force 2 the same share (the gap is reported / max_force). The wide one (a = 1.5)
+    is wider than mu at f_n = mu, which must not count the corner as inside."""
+    from ellipgrasp.cones import model_fit
+
+    o, c, mu, fmax = 0.3, 0.5, 0.7, 2.0
+    expected = _largest_gap_brute(o, a, c, mu)
+    fit = model_fit(EllipsoidCone("custom", ((o * fmax, a * fmax, c * fmax),)), mu, max_force=fmax)
+    assert fit["largest_gap"] == pytest.approx(expected, rel=1e-3) and expected > 0.25  # profile sampled every 50th h
+    assert fit["lowest_force"] == 0.0  # the ellipsoid reaches below f_n = 0
+
+
+def test_model_fit_lowest_force_on_the_grid():
+    """The single ellipsoid's bottom o - c = 1/2 is a grid point of the 20,001 samples (its section
+    radius is exactly 0 there, and still counts as present)."""
+    from ellipgrasp.cones import model_fit
+
+    assert model_fit("single", 0.5)["lowest_force"] == pytest.approx(0.5, abs=1e-12)

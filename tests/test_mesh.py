@@ -408,3 +408,28 @@ def test_surface_normals_pick_the_nearest_face_and_break_ties_by_the_normal():
     np.testing.assert_allclose(found, [[-1 / np.sqrt(5), -2 / np.sqrt(5), 0.0]], atol=1e-12)
     np.testing.assert_allclose(distance, [0.4 / np.sqrt(5)], rtol=1e-12)
     np.testing.assert_allclose(nearest, [[2.08, 1.46, 0.25]], atol=1e-12)
+
+
+def test_the_demo_object_is_the_capsule_its_name_states():
+    """The built-in default: a capsule of radius 0.04 m and cylinder height 0.1 m (extents 0.08, 0.08,
+    0.18; volume pi r^2 h + 4/3 pi r^3 less what the tessellation cuts off), named by its recipe."""
+    obj = demo_object()
+    assert obj.name == "capsule (trimesh.creation, r=0.04, h=0.1)"
+    np.testing.assert_allclose(obj.mesh.extents, [0.08, 0.08, 0.18], atol=1e-12)
+    assert obj.mesh.volume == pytest.approx(np.pi * 0.04**2 * 0.1 + 4 / 3 * np.pi * 0.04**3, rel=0.05)
+
+
+def test_surface_normal_ties_scale_with_the_mesh():
+    """On a box of 1,000 units (a mesh in millimetres), a point 1 unit off the x face and 1e-3 inside
+    the y face's plane is 1 from the x face and sqrt(1 + 1e-6) = 1 + 5e-7 from the y face: within
+    1e-9 of the extent (1e-6), a tie, so the given normal (the y face's) picks the y face."""
+    from ellipgrasp.mesh.cloud import surface_normals
+
+    obj = mesh_object(trimesh.creation.box(extents=(1000.0, 1000.0, 1000.0)))
+    point = np.array([[501.0, 500.0 - 1e-3, 0.0]])
+    found, distance, _ = surface_normals(obj, point, np.array([[0.0, -1.0, 0.0]]))
+    np.testing.assert_allclose(found, [[0.0, -1.0, 0.0]], atol=1e-12)
+    assert distance[0] == pytest.approx(np.sqrt(1 + 1e-6), rel=1e-12)
+    found, distance, _ = surface_normals(obj, point, np.array([[-1.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(found, [[-1.0, 0.0, 0.0]], atol=1e-12)
+    assert distance[0] == pytest.approx(1.0, rel=1e-12)

@@ -1,0 +1,87 @@
+"""Data-set helpers at their edges: the summary's object limit, a batch of one planned grasp, and
+folders of another run that hold only some of a data set's files."""
+
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyarrow")
+
+from ellipgrasp import Grasp  # noqa: E402
+from ellipgrasp.dataset.labelling import _stacked  # noqa: E402
+from ellipgrasp.dataset.reading import format_summary  # noqa: E402
+from ellipgrasp.dataset.resume import prepare_folder  # noqa: E402
+
+STATS = {"rows": 2, "force_closure_share": 0.5, "quality_q10": 0.1, "quality_q50": 0.2, "quality_q90": 0.3}
+
+
+@pytest.mark.parametrize("count, shown", [(50, 50), (51, 50)])
+def test_summary_lists_fifty_objects_by_default(count, shown):
+    """The default limit is 50 objects: 50 are all listed, the 51st becomes '... 1 more objects'."""
+    result = {"objects": [{"object_id": f"o{k}", "status": "ok", **STATS} for k in range(count)], "overall": STATS}
+    lines = format_summary(result).splitlines()
+    assert [line.split()[0] for line in lines[2:2 + shown]] == [f"o{k}" for k in range(shown)]
+    more = [line.strip() for line in lines if line.startswith("...")]
+    assert more == ([] if count == shown else [f"... {count - shown} more objects"])
+    assert lines[-1].split()[:3] == ["all", str(count), "objects"] and len(lines) == 3 + shown + len(more)
+
+
+def test_one_planned_grasp_stacks_as_a_batch_of_one_with_hard_contacts():
+    """A single grasp becomes a batch (1,) of the same arrays; hard contacts stay hard."""
+    single = Grasp([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]], [[0, 0, -1], [0, 0, 1]], 0.5, 2.0)
+    batch = _stacked([single])
+    assert batch.batch_shape == (1,)
+    np.testing.assert_array_equal(batch.soft, [[False, False]])
+    np.testing.assert_array_equal(batch.points[0], single.points)
+
+
+def test_overwrite_of_a_folder_with_only_a_run_record(tmp_path):
+    """A folder holding only another run's run.json (no objects/ folder, no manifest) is refused,
+    then cleared by overwrite: the new record is written and objects/ made."""
+    out = tmp_path / "set"
+    out.mkdir()
+    (out / "run.json").write_text('{"schema_version": 1, "sources": [], "options": {}}')
+    record = {"schema_version": 3, "sources": ["box"], "options": {"seed": 0}}
+    with pytest.raises(ValueError, match=r"other settings \(schema_version 1 \(now 3\)\)"):
+        prepare_folder(str(out), record, overwrite=False)
+    assert prepare_folder(str(out), record, overwrite=True) is False
+    assert sorted(os.listdir(out)) == ["objects", "run.json"] and os.listdir(out / "objects") == []
+    assert prepare_folder(str(out), record, overwrite=False) is True
+
+
+def test_a_record_with_an_option_no_longer_known_is_another_record(tmp_path):
+    """A stored record whose settings all match but that has an option the new one lacks: no setting
+    of the new record differs, so the message says 'another record'."""
+    out = str(tmp_path / "set")
+    record = {"schema_version": 3, "sources": ["box"], "options": {"seed": 0}}
+    prepare_folder(out, {**record, "options": {"seed": 0, "retired": True}}, overwrite=False)
+    with pytest.raises(ValueError, match=r"other settings \(another record\); rerun"):
+        prepare_folder(out, record, overwrite=False)
+
+
+def test_a_link_of_two_parts_is_their_union_named_after_the_file(tmp_path):
+    """Two collision boxes of one link (at x = -1 and x = +1, each 1 x 1 x 1) are merged into one
+    object of both volumes spanning x in [-1.5, 1.5], named after the URDF file."""
+    from ellipgrasp.mesh import load_urdf
+
+    box = "<geometry><box size='1 1 1'/></geometry>"
+    (tmp_path / "pair.urdf").write_text(f"<robot><link name='a'><collision><origin xyz='-1 0 0'/>{box}</collision>"
+                                        f"<collision><origin xyz='1 0 0'/>{box}</collision></link></robot>")
+    obj = load_urdf(tmp_path / "pair.urdf")
+    np.testing.assert_allclose(obj.mesh.bounds, [[-1.5, -0.5, -0.5], [1.5, 0.5, 0.5]], atol=1e-12)
+    assert obj.mesh.volume == pytest.approx(2.0, rel=1e-12) and obj.name == "pair.urdf"
+
+
+def test_a_bad_mesh_scale_is_named(tmp_path):
+    """A mesh's scale must be one or three finite numbers; the message names the link, the element and
+    the attribute."""
+    import trimesh
+
+    from ellipgrasp.mesh import load_urdf
+
+    trimesh.creation.box(extents=(1.0, 1.0, 1.0)).export(tmp_path / "m.obj")
+    (tmp_path / "s.urdf").write_text("<robot><link name='a'><visual><geometry><mesh filename='m.obj' scale='1 2'/>"
+                                     "</geometry></visual></link></robot>")
+    with pytest.raises(ValueError, match=r"^link 'a' visual 1 mesh scale must be 3 finite numbers; got '1 2'\.$"):
+        load_urdf(tmp_path / "s.urdf")
