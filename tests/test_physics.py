@@ -72,9 +72,11 @@ def test_preload_fingers_hold_what_their_squeeze_predicts(box):
 
 @pytest.mark.parametrize("make, message", [
     (lambda o, g: build_scene(o, eg.Grasp(np.stack([g.points] * 2), np.stack([g.normals] * 2), 0.5, 5.0)),
-     "one spatial ellipgrasp.Grasp"),
-    (lambda o, g: build_scene(o, g, controller="magic"), "controller must be one of"),
-    (lambda o, g: build_scene(o, g, controller="preload", preload=1.5), "preload must be a share"),
+     r"^grasp must be one spatial ellipgrasp\.Grasp \(batch shape \(\)\); index a batch first\.$"),
+    (lambda o, g: build_scene(o, g, controller="magic"), r"^controller must be one of 'ideal', 'preload'; got 'magic'\.$"),
+    (lambda o, g: build_scene(o, g, controller="preload", preload=1.5),
+     r"^preload must be a share of max force in \(0, 1\]; got 1\.5\.$"),
+    (lambda o, g: build_scene(o, g, preload=0.0), r"^preload must be a share of max force in \(0, 1\]; got 0\.0\.$"),
     (lambda o, g: build_scene(o, eg.Grasp(g.points * 1.5, g.normals, 0.5, 5.0)), "from the surface"),
 ])
 def test_bad_scenes_are_named(box, make, message):

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ellipgrasp.methods.resistance import holding_solver, resistance
 from ellipgrasp.physics._mujoco import mujoco
@@ -109,10 +110,9 @@ def contact_slip(scene: GraspScene, position0: np.ndarray, rotation0: np.ndarray
     moved = (scene.points @ rotation.T + position) - (scene.points @ rotation0.T + position0)
     normals = scene.normals
     tangential = moved - np.einsum("md,md->m", moved, normals)[:, None] * normals
-    turn = rotation @ rotation0.T
-    angle = float(np.arccos(np.clip((np.trace(turn) - 1.0) / 2.0, -1.0, 1.0)))
-    axis = np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
-    vector = angle * axis / np.linalg.norm(axis) if angle > 1e-12 and np.linalg.norm(axis) > 0 else np.zeros(3)
+    # the turn's rotation vector (angle x axis); scipy's stays exact at a half turn, where the
+    # antisymmetric part of the matrix, and with it the usual axis formula, vanishes
+    vector = Rotation.from_matrix(rotation @ rotation0.T).as_rotvec()
     spin = np.where(scene.grasp.soft, np.abs(normals @ vector), 0.0)  # a hard contact spins freely
     return float(np.max(np.linalg.norm(tangential, axis=1) + scene.extent * spin)) / scene.extent
 

@@ -12,8 +12,10 @@ grasps (``hull_tolerance``) and moves the others onto the hull.
 
 from __future__ import annotations
 
+import sys
 import warnings
 from dataclasses import dataclass
+from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -57,13 +59,23 @@ class GraspScene:
     solver: Any = None  # the ideal controller's holding-force program, built on first use
 
 
+def _outside_level() -> int:
+    """``warnings.warn``'s stacklevel, for the function calling this one, of its first caller outside
+    the package: the warning then names the user's line, whichever public function it came through."""
+    frame: FrameType | None = sys._getframe(2)
+    level = 2
+    while frame is not None and frame.f_globals.get("__name__", "").startswith("ellipgrasp."):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def _mass_properties(obj: MeshObject, density: float) -> tuple[float, np.ndarray]:
     """Mass [kg] and inertia tensor about the centre of mass (3, 3) [kg m^2] of a uniform solid of
     ``density`` [kg/m^3]; the convex hull's where the mesh is not watertight (with a warning)."""
     mesh = obj.mesh
     if not obj.watertight:
         warnings.warn(f"{obj.name} is not watertight: the physics model uses its convex hull's mass properties.",
-                      stacklevel=3)
+                      stacklevel=_outside_level())
         mesh = mesh.convex_hull
     volume = float(mesh.volume)
     inertia = np.asarray(mesh.moment_inertia, dtype=float) * density  # trimesh: unit density, about the centre
@@ -174,7 +186,7 @@ def build_scene(obj: MeshObject, grasp: Grasp, controller: str = "ideal", preloa
     grasp, deviation = _on_faces(obj, grasp, extent, surface_tolerance)
     if not obj.mesh.is_convex:
         warnings.warn(f"{obj.name} is not convex: MuJoCo collides its convex hull (the contacts lie on it, so the "
-                      "fingertips touch them; the object's other concavities are filled).", stacklevel=2)
+                      "fingertips touch them; the object's other concavities are filled).", stacklevel=_outside_level())
     radius = 0.01 * extent if finger_radius is None else float(finger_radius)
     # position fingers: the preload force is reached by a target 1 % of the extent inside the object
     stiffness = preload * float(np.max(grasp.max_force)) / (0.01 * extent)
