@@ -172,3 +172,147 @@ def test_jaw_options_store_plain_python_values():
     default = JawOptions(max_width=0.2)
     assert (default.rounds, default.seed, default.batch, default.objective) == (None, 0, 4096, "refined")
     assert JawOptions(max_width=0.2, seed=None).seed is None  # a fresh random stream
+
+
+def _moved_box():
+    """The 0.06 x 0.04 x 0.1 box centred at (0.2, -0.1, 0.05): its centre of mass is that point and its
+    torque scale 1 / half its diagonal."""
+    import trimesh
+
+    from ellipgrasp.mesh.objects import mesh_object
+
+    mesh = trimesh.creation.box(extents=(0.06, 0.04, 0.1))
+    mesh.apply_translation((0.2, -0.1, 0.05))
+    return mesh_object(mesh, "moved box")
+
+
+def test_jaws_along_the_normals_of_a_box_grip_across_its_narrow_side_only():
+    """spread 0: each closing runs along its face's inward normal, so the pads are a face's whole
+    thickness apart; jaws opening 0.045 span only the 0.04 (y) side. Every grasp then has axis +-y,
+    width 0.04, contact A on the face the axis enters and B straight across, pad normals along and
+    against the axis, the centre on the box's mid-plane; the defaults give friction 0.5, max force
+    5, torsion 0.005, min force 0; the grasp's centre and torque scale are the object's. Only the y
+    faces (48 % of the area) grip, so 100 grasps take several rounds of 2 x (still missing)."""
+    obj = _moved_box()
+    c = np.array([0.2, -0.1, 0.05])
+    jaws = parallel_jaw_grasps(obj, 100, max_width=0.045, spread=0.0, seed=4)
+    assert jaws.size == 100 and jaws.grasp.batch_shape == (100,)
+    sign = jaws.axis[:, 1]
+    assert np.allclose(jaws.axis, sign[:, None] * [0.0, 1.0, 0.0], atol=1e-12) and np.all(np.abs(sign) == 1.0)
+    assert np.allclose(jaws.width, 0.04, atol=1e-12)
+    a, b = jaws.grasp.points[:, 0], jaws.grasp.points[:, 1]
+    assert np.allclose(a[:, 1], c[1] - 0.02 * sign, atol=1e-12) and np.allclose(b, a + 0.04 * jaws.axis, atol=1e-12)
+    assert np.all(np.abs(a[:, [0, 2]] - c[[0, 2]]) <= [0.03, 0.05])
+    assert np.allclose(jaws.grasp.normals[:, 0], jaws.axis) and np.allclose(jaws.grasp.normals[:, 1], -jaws.axis)
+    assert np.allclose(jaws.center, (a + b) / 2) and np.allclose(jaws.center[:, 1], c[1], atol=1e-12)
+    assert np.allclose(np.linalg.norm(jaws.approach, axis=1), 1.0, atol=1e-12)
+    assert np.allclose(np.einsum("bd,bd->b", jaws.approach, jaws.axis), 0.0, atol=1e-12)
+    g = jaws.grasp
+    assert np.all(g.friction == 0.5) and np.all(g.max_force == 5.0) and np.all(g.min_force == 0.0)
+    assert np.all(g.torsion == 0.005) and np.all(g.soft)
+    assert np.allclose(g.center, c, atol=1e-12)
+    assert np.allclose(g.torque_scale, 1.0 / np.sqrt(0.03**2 + 0.02**2 + 0.05**2), rtol=1e-12)
+
+
+def test_a_sample_found_in_one_round_is_that_round_s_surface_points_in_order():
+    """The first round closes 64 candidates drawn by surface_contacts from the seed's stream; with
+    spread 0 on the box and jaws opening 0.045 exactly those on the y faces grip (previous test).
+    Asking for exactly that many returns those points as contacts A, in order, after one round; and
+    asking for one returns the first of them, with the same approach (drawn next from the stream)."""
+    from ellipgrasp.mesh.sampling import surface_contacts
+
+    obj = resolve_object("box")
+
+    def on_y_faces(seed):
+        p, n = surface_contacts(obj, 64, np.random.default_rng(seed))
+        return p[np.abs(n[:, 1]) > 0.5]
+
+    seed = next(s for s in range(50) if 2 <= len(on_y_faces(s)) <= 32)  # a batch of 64 for every count
+    expected = on_y_faces(seed)
+    all_of_them = parallel_jaw_grasps(obj, len(expected), max_width=0.045, spread=0.0, seed=seed)
+    assert np.allclose(all_of_them.grasp.points[:, 0], expected, atol=1e-12)
+    first = parallel_jaw_grasps(obj, 1, max_width=0.045, spread=0.0, seed=seed)
+    for name in ("center", "axis", "width", "approach"):
+        assert np.array_equal(getattr(first, name), getattr(all_of_them, name)[:1]), name
+
+
+def test_jaw_sampling_seeds_reproduce_and_default_to_zero():
+    """seed 0 is the default, an integer seed reproduces its grasps and another seed draws others,
+    None draws fresh ones; a caller's Generator is drawn from (two calls: two samples)."""
+    obj = resolve_object("capsule")
+
+    def points(**kw):
+        return parallel_jaw_grasps(obj, 10, max_width=0.2, **kw).grasp.points
+
+    assert np.array_equal(points(), points(seed=0))
+    assert np.array_equal(points(seed=5), points(seed=5)) and not np.allclose(points(seed=5), points(seed=6))
+    assert points(seed=None).shape == (10, 2, 3)
+    stream = np.random.default_rng(5)
+    assert not np.allclose(points(seed=stream), points(seed=stream))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"count": 0}, "count must be an integer between 1 and 10,000,000; got 0."),
+    ({"max_width": 0.0}, "max_width must be a finite length > 0; got 0.0."),
+    ({"friction": -0.5}, "friction must be a finite number > 0; got -0.5."),
+    ({"max_force": 0.0}, "max_force must be a finite number > 0; got 0.0."),
+    ({"torsion": -0.001}, "torsion must be a finite number >= 0 (length units); got -0.001."),
+    ({"torsion": float("nan")}, "torsion must be a finite number >= 0 (length units); got nan."),
+    ({"seed": -1}, "seed must be an integer >= 0; got -1."),
+])
+def test_jaw_sampling_names_each_bad_argument_word_for_word(kwargs, message):
+    """The messages of ellipgrasp._validate's checks (and the torsion check), naming the argument."""
+    arguments = {"count": 5, "max_width": 0.2, **kwargs}
+    with pytest.raises(ValueError) as error:
+        parallel_jaw_grasps(resolve_object("capsule"), **arguments)
+    assert str(error.value) == message
+
+
+def test_hard_pads_have_zero_torsion_and_jaws_too_narrow_say_what_they_found():
+    """torsion 0 is allowed (hard pads). Jaws opening 0.03 along the normals (spread 0) never span the
+    box (0.04, 0.06 and 0.1 across): none grips, and the message says so; the default of 50 rounds
+    draws from a caller's stream exactly as max_rounds=50 does."""
+    obj = resolve_object("box")
+    assert np.all(parallel_jaw_grasps(obj, 3, max_width=0.05, torsion=0.0).grasp.torsion == 0.0)
+    with pytest.raises(ValueError) as error:
+        parallel_jaw_grasps(obj, 5, max_width=0.03, spread=0.0, max_rounds=3)
+    assert str(error.value) == ("found only 0 parallel-jaw grasps of 5 on box (trimesh.creation) with max_width 0.03; "
+                                "the object may be wider than the jaws open (0.1 across).")
+    streams = [np.random.default_rng(2), np.random.default_rng(2)]
+    for stream, rounds in zip(streams, ({}, {"max_rounds": 50})):
+        with pytest.raises(ValueError, match="found only 0"):
+            parallel_jaw_grasps(obj, 5, max_width=0.03, spread=0.0, seed=stream, **rounds)
+    assert streams[0].random() == streams[1].random()
+
+
+def test_closings_are_tilted_independently_every_way():
+    """spread 0.3 tilts each closing's axis from the sampled inward normal by its own Gaussian
+    noise: on the sphere with jaws wider than it (every closing grips), the tangential parts of the
+    axes (relative to contact A's normal) along a fixed direction take both signs about equally."""
+    obj = resolve_object("icosphere")
+    jaws = parallel_jaw_grasps(obj, 200, max_width=0.2, spread=0.3, seed=6)
+    n = jaws.grasp.normals[:, 0]
+    tangential = jaws.axis - np.einsum("bd,bd->b", jaws.axis, n)[:, None] * n
+    share = np.mean(tangential @ np.array([1.0, 1.0, 1.0]) > 0.0)
+    assert 0.3 < share < 0.7
+
+
+def test_closings_that_clip_an_edge_or_reach_with_one_pad_do_not_grip():
+    """On the box (half sizes 0.03, 0.02, 0.05): a line along (1, -1, 0)/sqrt2 through (0.03 - d,
+    0.02 - d, z) enters the y face and leaves the x face after 2 sqrt2 d: with d = 3.5e-4 that is a
+    grip of that width, contacts at -+sqrt2 d along the line; with d = 5e-6 it grazes the edge
+    (under 0.1 % of the size, no grip). A closing with the box behind jaw A's start (only B reaches
+    it) or beyond jaw B's start (only A) is no grip either; a closing across y beside it grips."""
+    obj = resolve_object("box")
+    d = np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)
+    clips = [np.array([0.03 - delta, 0.02 - delta, 0.013]) for delta in (3.5e-4, 5e-6)]
+    rows, points, normals, width = close_jaws(obj, np.array([c - 0.01 * d for c in clips]), np.array([d, d]), 0.02)
+    assert list(rows) == [0] and width[0] == pytest.approx(2.0 * np.sqrt(2.0) * 3.5e-4, rel=1e-9)
+    assert np.allclose(points[0], [clips[0] - np.sqrt(2.0) * 3.5e-4 * d, clips[0] + np.sqrt(2.0) * 3.5e-4 * d],
+                       atol=1e-12)
+    assert np.allclose(normals[0], [[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0]])
+    up, across = np.array([0.0, 0.0, 1.0]), np.array([0.0, -1.0, 0.0])
+    for lonely in ([0.001, 0.002, 0.08], [0.001, 0.002, -0.3]):  # max_width 0.1: box behind A / beyond B
+        starts, axes = np.array([lonely, [0.01, 0.03, 0.02]]), np.array([up, across])
+        rows, points, normals, width = close_jaws(obj, starts, axes, 0.1 if lonely[2] < 0 else 0.2)
+        assert list(rows) == [1] and width[0] == pytest.approx(0.04, rel=1e-9)
