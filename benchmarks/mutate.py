@@ -41,6 +41,13 @@ MUTATE = ["src/ellipgrasp/grasp.py", "src/ellipgrasp/wrench.py", "src/ellipgrasp
 TESTS = ["tests", "--ignore=tests/test_docs.py", "--ignore=tests/test_layout.py", "--ignore=tests/test_view.py",
          "--ignore=tests/test_reproduce.py", "-m", "not slow"]
 
+#: Survivors explained (equivalent, or why a test is not worth having): lines
+#: ``function: numbers | kind | reason``; the report counts them per module and lists the rest.
+EXPLAINED = ROOT / "benchmarks" / "mutation_survivors.txt"
+
+#: Kinds of explanation that say no input tells the mutant apart (left out of the score).
+EQUIVALENT_KINDS = ("equivalent", "restated default", "import time")
+
 #: What the tests read besides the sources and tests.
 ALSO_COPY = ["README.md", "CONTRIBUTING.md", "docs", "examples", "benchmarks"]
 
@@ -103,11 +110,28 @@ def results() -> dict[str, dict[str, str]]:
     return table
 
 
+def explained() -> dict[str, tuple[str, str]]:
+    """mutant name -> (kind, reason), from :data:`EXPLAINED`."""
+    found: dict[str, tuple[str, str]] = {}
+    for line in EXPLAINED.read_text(encoding="utf-8").splitlines() if EXPLAINED.exists() else []:
+        if line.strip() and not line.startswith("#"):
+            head, kind, reason = (part.strip() for part in line.split("|", 2))
+            function, numbers = (part.strip() for part in head.rsplit(":", 1))
+            for number in numbers.replace(",", " ").split():
+                found[f"{function}__mutmut_{number}"] = (kind, reason)
+    return found
+
+
 def report(table: dict[str, dict[str, str]]) -> str:
     """The kill rate per module (killed, timed out and crashed, over those and the survivors and the
-    mutants no test reaches; mutants not run yet are left out) and the survivors by function."""
+    mutants no test reaches; mutants not run yet are left out), how many survivors are explained in
+    :data:`EXPLAINED`, the score (the kill rate without the survivors explained as equivalent) and
+    the unexplained survivors by function.
+    Length: one table and one listing, each a short loop."""
+    reasons = explained()
     lines = [f"Mutation run of {time.strftime('%Y-%m-%d')} (python benchmarks/mutate.py)", "",
-             "| module | mutants | killed | survived | no tests | not run | kill rate |", "|---|---|---|---|---|---|---|"]
+             "| module | mutants | killed | survived | explained | no tests | not run | kill rate | score |",
+             "|---|---|---|---|---|---|---|---|---|"]
     survivors: dict[str, dict[str, list[int]]] = collections.defaultdict(lambda: collections.defaultdict(list))
     totals: collections.Counter = collections.Counter()
     for module, statuses in sorted(table.items()):
@@ -117,16 +141,23 @@ def report(table: dict[str, dict[str, str]]) -> str:
         totals.update(killed=killed, missed=missed, mutants=len(statuses), survived=counts["survived"],
                       untested=counts["no tests"], pending=counts["not run"])
         rate = f"{100 * killed / (killed + missed):.1f} %" if killed + missed else "-"
-        lines.append(f"| {module} | {len(statuses)} | {killed} | {counts['survived']} | {counts['no tests']} | "
-                     f"{counts['not run']} | {rate} |")
+        known = [reasons[name][0] for name, status in statuses.items() if status == "survived" and name in reasons]
+        same = sum(kind in EQUIVALENT_KINDS for kind in known)
+        totals.update(explained=len(known), same=same)
+        score = f"{100 * killed / (killed + missed - same):.1f} %" if killed + missed - same else "-"
+        lines.append(f"| {module} | {len(statuses)} | {killed} | {counts['survived']} | {len(known)} | "
+                     f"{counts['no tests']} | {counts['not run']} | {rate} | {score} |")
         for name, status in sorted(statuses.items()):
-            if status in ("survived", "no tests", "suspicious"):
+            if status in ("survived", "no tests", "suspicious") and name not in reasons:
                 function, _, number = name.rpartition("__mutmut_")
                 survivors[function][status].append(int(number))
     rate = f"{100 * totals['killed'] / (totals['killed'] + totals['missed']):.1f} %" if totals["missed"] else "-"
-    lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['survived']} | {totals['untested']} | "
-                 f"{totals['pending']} | {rate} |")
-    lines += ["", f"Survivors by function ({totals['missed']}; mutant numbers; `mutmut show NAME__mutmut_N` in "
+    counted = totals["killed"] + totals["missed"] - totals["same"]
+    score = f"{100 * totals['killed'] / counted:.1f} %" if totals["missed"] else "-"
+    lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['survived']} | {totals['explained']} | "
+                 f"{totals['untested']} | {totals['pending']} | {rate} | {score} |")
+    lines += ["", f"Survivors not explained in benchmarks/mutation_survivors.txt, by function "
+                  f"({totals['missed'] - totals['explained']}; mutant numbers; `mutmut show NAME__mutmut_N` in "
                   "build/mutation shows one):", ""]
     for function, kinds in sorted(survivors.items()):
         parts = [f"{len(numbers)} {kind} ({', '.join(map(str, sorted(numbers)))})" if kind != "no tests" else

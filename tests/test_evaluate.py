@@ -104,3 +104,17 @@ def test_a_forked_child_runs_threaded_batches():
         child.kill()
     np.testing.assert_array_equal(d_min, parent[0])
     np.testing.assert_array_equal(verdict, parent[1])
+
+
+def test_summary_is_plain_python_of_the_batch_values():
+    """summary(): the method's name and every batch-shaped value as nested lists (what json.dumps
+    takes), equal to the arrays; values of another shape (the combination table) are left out."""
+    import json
+
+    ev = evaluate(random_grasps(3, 3, seed=2))
+    summary = ev.summary()
+    assert summary["method"] == "ellipsoid"
+    for key in ("force_closure", "quality", "d1", "d2", "d_min", "distance"):
+        assert isinstance(summary[key], list) and summary[key] == getattr(ev, key).tolist(), key
+    assert "combinations" not in summary
+    assert json.loads(json.dumps(summary)) == summary

@@ -329,3 +329,16 @@ def test_first_compilation_says_so_once(capsys):
     finally:
         event.unregister("numba:compile", listener)
         LISTENER.said = said
+
+
+def test_reference_share_counts_since_a_snapshot(monkeypatch):
+    """reference_share: deferred / grasps since the snapshot (all counted without one), 0 before any
+    grasp; the counts here are set by hand."""
+    from ellipgrasp.methods import compiled
+
+    monkeypatch.setattr(compiled, "COUNTS", {"grasps": 100, "deferred": 3})
+    assert compiled.reference_share() == pytest.approx(0.03, rel=1e-15)
+    assert compiled.reference_share({"grasps": 40, "deferred": 1}) == pytest.approx(2 / 60, rel=1e-15)
+    assert compiled.reference_share({"grasps": 100, "deferred": 3}) == 0.0
+    monkeypatch.setattr(compiled, "COUNTS", {"grasps": 0, "deferred": 0})
+    assert compiled.reference_share() == 0.0

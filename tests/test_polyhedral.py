@@ -145,3 +145,33 @@ def test_batch_equals_loop():
     for i in range(2):
         for k in range(2):
             assert float(evaluate(g[i][k], "polyhedral").quality) == pytest.approx(ev.quality[i, k], rel=1e-12, abs=1e-15)
+
+
+def test_circumscribed_pyramid_is_the_inscribed_one_of_wider_friction():
+    """The k-sided pyramid circumscribing the cone of friction mu has its edges at mu / cos(pi / k):
+    it is the inscribed pyramid of friction mu / cos(pi / k), so epsilon and the LP verdict of the one
+    equal those of the other (k = 4 and 5; batch shape (2, 3) kept), and differ from the inscribed
+    one of friction mu where a grasp closes only with the wider cone."""
+    for sides in (4, 5):
+        g = random_grasps(6, 3, seed=4, friction=0.5).reshape(2, 3)
+        wide = random_grasps(6, 3, seed=4, friction=0.5 / np.cos(np.pi / sides)).reshape(2, 3)
+        np.testing.assert_allclose(polyhedral_epsilon(g, sides, circumscribed=True), polyhedral_epsilon(wide, sides),
+                                   rtol=1e-9, atol=1e-12)
+        verdict = polyhedral_force_closure(g, sides, circumscribed=True)
+        assert verdict.shape == (2, 3)
+        np.testing.assert_array_equal(verdict, polyhedral_force_closure(wide, sides))
+        assert np.any(verdict & ~polyhedral_force_closure(g, sides))
+        assert np.all(polyhedral_epsilon(g, sides, circumscribed=True) >= polyhedral_epsilon(g, sides))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"norm": "l2"}, "norm must be one of 'linf' | 'l1'; got 'l2'."),
+    ({"space": "torque"}, "space must be one of 'wrench' | 'force'; got 'torque'."),
+    ({"circumscribed": "yes"}, "circumscribed must be True or False; got 'yes'."),
+    ({"grasp": "g"}, "grasp must be an ellipgrasp.Grasp; got str."),
+])
+def test_lp_verdict_arguments_are_named(kwargs, message):
+    arguments = {"grasp": random_grasps(2, 3), **kwargs}
+    with pytest.raises(ValueError) as error:
+        polyhedral_force_closure(**arguments)
+    assert str(error.value) == message

@@ -112,3 +112,14 @@ def test_the_accurate_preset_is_its_options():
         evaluate(g, preset="accurate", refine=True)
     with pytest.raises(ValueError, match="preset"):
         evaluate(g, preset="fast")
+
+
+def test_the_weights_keep_the_leading_batch_shape():
+    """Sums in a (2, 5) batch give weights (2, 5, m), phi (2, 5) and S (2, 5, D, D), row for row those
+    of the flat batch."""
+    M, c = _sums(10, 3, seed=5)
+    beta, phi, S = optimal_weights(M.reshape(2, 5, 3, 6, 6), c.reshape(2, 5, 6))
+    flat = optimal_weights(M[:10], c[:10])
+    assert beta.shape == (2, 5, 3) and phi.shape == (2, 5) and S.shape == (2, 5, 6, 6)
+    np.testing.assert_array_equal(beta.reshape(10, 3), flat[0])
+    np.testing.assert_array_equal(phi.reshape(10), flat[1])

@@ -1,0 +1,35 @@
+"""benchmarks/mutate.py's report: kill rate, explained survivors and score, on a table made by hand."""
+
+import importlib.util
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _mutate_module():
+    spec = importlib.util.spec_from_file_location("mutate_script", ROOT / "benchmarks" / "mutate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_report_counts_explained_survivors_and_the_score(tmp_path, monkeypatch):
+    """18 killed, 1 timeout, 3 survivors (one explained as equivalent, one as not worth a test, one not
+    explained), 1 not run: kill rate 19 / 22 = 86.4 %, score (equivalents out) 19 / 21 = 90.5 %; only
+    the unexplained survivor is listed, by function and number."""
+    mutate = _mutate_module()
+    notes = tmp_path / "survivors.txt"
+    notes.write_text("# comment\n"
+                     "pkg.mod.x_f: 3 | equivalent | a consistent rename\n"
+                     "pkg.mod.x_g: 1, 9 | not worth a test | a budget\n", encoding="utf-8")
+    monkeypatch.setattr(mutate, "EXPLAINED", notes)
+    statuses = {f"pkg.mod.x_f__mutmut_{k}": "killed" for k in range(10, 28)}
+    statuses.update({"pkg.mod.x_f__mutmut_2": "timeout", "pkg.mod.x_f__mutmut_3": "survived",
+                     "pkg.mod.x_g__mutmut_1": "survived", "pkg.mod.x_g__mutmut_5": "survived",
+                     "pkg.mod.x_g__mutmut_6": "not run"})
+    text = mutate.report({"pkg.mod": statuses})
+    assert "| pkg.mod | 23 | 19 | 3 | 2 | 0 | 1 | 86.4 % | 90.5 % |" in text
+    assert "| all | 23 | 19 | 3 | 2 | 0 | 1 | 86.4 % | 90.5 % |" in text
+    listed = [line for line in text.splitlines() if line.startswith("- ")]
+    assert listed == ["- pkg.mod.x_g: 1 survived (5)"]
+    assert mutate.explained()["pkg.mod.x_g__mutmut_9"] == ("not worth a test", "a budget")
