@@ -85,3 +85,16 @@ def test_a_bad_mesh_scale_is_named(tmp_path):
                                      "</geometry></visual></link></robot>")
     with pytest.raises(ValueError, match=r"^link 'a' visual 1 mesh scale must be 3 finite numbers; got '1 2'\.$"):
         load_urdf(tmp_path / "s.urdf")
+
+
+@pytest.mark.parametrize("rpy, extents", [("1.5707963267948966 0 0", [0.1, 0.3, 0.2]),  # roll about x: y and z swap
+                                          ("0 1.5707963267948966 0", [0.3, 0.2, 0.1]),  # pitch about y: x and z
+                                          ("1.5707963267948966 1.5707963267948966 0", [0.2, 0.3, 0.1])])
+def test_urdf_roll_and_pitch_turn_about_the_fixed_axes(tmp_path, rpy, extents):
+    """A 0.1 x 0.2 x 0.3 box turned by roll, then pitch, about the fixed x and y axes (URDF's
+    R = Rz(yaw) Ry(pitch) Rx(roll)): its extents are the permuted sides."""
+    from ellipgrasp.mesh import load_urdf
+
+    (tmp_path / "r.urdf").write_text(f"<robot><link name='a'><visual><origin rpy='{rpy}'/><geometry>"
+                                     "<box size='0.1 0.2 0.3'/></geometry></visual></link></robot>")
+    np.testing.assert_allclose(load_urdf(tmp_path / "r.urdf").mesh.extents, extents, atol=1e-12)

@@ -1,10 +1,15 @@
 """Exact circular-cone references: support function, verdict and epsilon against independent bounds."""
 
+import itertools
+
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull
 
 from ellipgrasp import Grasp, evaluate, polyhedral_force_closure
-from ellipgrasp.methods.exact import search_directions, support_function
+from ellipgrasp.methods import exact
+from ellipgrasp.methods._support import contact_data
+from ellipgrasp.methods.exact import _polish, _tangent_step, search_directions, support_function
 from ellipgrasp.testing import random_grasps
 
 
@@ -135,3 +140,68 @@ def test_search_directions_defaults_seed_and_shapes():
         search_directions(g, norm="l2")
     with pytest.raises(ValueError, match=r"^norm must be one of"):
         support_function(g, directions, norm="l2")
+
+
+def _planar_hull(grasp, norm):
+    """qhull of the planar GWS built from its vertices: each contact's wrench quadrilateral [f; gamma
+    p x f] at the ends of the two cone edges (f_n at min and max force); their Minkowski sum
+    (L-infinity) or union (L1)."""
+    gamma, sets = float(grasp.torque_scale), []
+    for p, n, mu, fx, fn in zip(grasp.relative_points, grasp.normals, grasp.friction, grasp.max_force,
+                                grasp.min_force):
+        t, G = np.array([-n[1], n[0]]), np.array([[1.0, 0.0], [0.0, 1.0], [-gamma * p[1], gamma * p[0]]])
+        sets.append([G @ (f * (n + s * mu * t)) for f in (fn, fx) for s in (1.0, -1.0)])
+    points = [np.sum(c, axis=0) for c in itertools.product(*sets)] if norm == "linf" else sum(sets, [])
+    return ConvexHull(np.array(points))
+
+
+@pytest.mark.parametrize("norm", ["linf", "l1"])
+def test_polish_lands_on_a_facet_of_the_hull(norm):
+    """The tangent-plane iteration from coarse directions ends at a local minimum of h on the sphere,
+    for a polytope a facet's normal a with h = -b, its distance (qhull of the GWS's vertices, built
+    here), and never above its start."""
+    points = np.array([[1.0, 0.2], [-0.8, 0.5], [0.1, -1.0]])
+    normals = -points / np.linalg.norm(points, axis=1, keepdims=True) + [[0.0, 0.1], [0.1, 0.0], [0.05, 0.0]]
+    grasp = Grasp(points, normals / np.linalg.norm(normals, axis=1, keepdims=True), [0.3, 0.5, 0.4],
+                  [0.6, 0.9, 0.7], [0.1, 0.0, 0.2], torque_scale=0.7)
+    facets = _planar_hull(grasp, norm).equations  # a.x + b <= 0, |a| = 1
+    G, n, tangents, mu, fmax, fmin = (x[0] for x in contact_data(grasp, "wrench"))
+    starts = np.random.default_rng(3).normal(size=(4, 3))
+    for u0 in starts / np.linalg.norm(starts, axis=1, keepdims=True):
+        h, u = _polish(G, n, tangents, mu, fmax, fmin, u0, norm)
+        k = np.argmax(facets[:, :3] @ u)
+        assert facets[k, :3] @ u == pytest.approx(1.0, abs=1e-8)
+        assert h == pytest.approx(-facets[k, 3], rel=1e-7)
+        assert h <= float(support_function(grasp, u0[None], norm)[0]) + 1e-12
+
+
+def test_tangent_step_unbounded_outside_force_closure_keeps_the_start():
+    """One planar contact at the origin with normal x and a minimum force: h(e_y + s (-n)) falls
+    without bound (every force pushes along +x), so the step over the plane e_y.u = 1 has no
+    minimum (None) and the polish returns its start with h(e_y) = mu fmax."""
+    one = Grasp([[0.0, 0.0]], [[1.0, 0.0]], 0.5, 2.0, 0.5)
+    data = tuple(x[0] for x in contact_data(one, "wrench"))
+    u0 = np.array([0.0, 1.0, 0.0])
+    for norm in ("linf", "l1"):
+        assert _tangent_step(*data, u0, norm) is None
+        h, u = _polish(*data, u0, norm)
+        assert h == pytest.approx(1.0, rel=1e-12)
+        np.testing.assert_array_equal(u, u0)
+
+
+def test_kernel_option_picks_the_search(monkeypatch):
+    """kernel="numpy" runs the numpy reference search and never the compiled one; the default runs
+    the compiled one (otherwise the comparison between them would compare a search with itself)."""
+    from ellipgrasp.methods._kernels import support as compiled
+
+    g = random_grasps(2, 4, seed=9)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the other search ran")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(compiled, "compiled_search", refuse)
+        evaluate(g, "exact", kernel="numpy", samples=50, starts=2, rounds=2, polish=0)
+    with monkeypatch.context() as patch:
+        patch.setattr(exact, "search", refuse)
+        evaluate(g, "exact", samples=50, starts=2, rounds=2, polish=0)

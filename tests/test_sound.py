@@ -5,10 +5,12 @@ import pytest
 
 from ellipgrasp import Grasp, evaluate
 from ellipgrasp.cones import resolve_cone
+from ellipgrasp.methods import sound as sound_module
 from ellipgrasp.methods.exact import support_function
 from ellipgrasp.methods.gws import contact_terms
-from ellipgrasp.methods.sound import _psd_sqrt
+from ellipgrasp.methods.sound import _certificate, _psd_sqrt, wrench_radius
 from ellipgrasp.testing import random_grasps
+from ellipgrasp.wrench import circular_maps
 
 
 @pytest.mark.parametrize("contacts", [3, 4, 5])
@@ -96,3 +98,93 @@ def test_rounding_margin_in_closed_form():
     radius = np.sum(fmax * np.sqrt(1 + mu**2))
     assert float(evaluate(g, "sound").rounding_margin) == pytest.approx(1e-6 * 4 * np.sqrt(2) * radius, rel=1e-12)
     assert float(evaluate(g, "sound", space="force").rounding_margin) == pytest.approx(1e-6 * 4 * radius, rel=1e-12)
+
+
+def test_wrench_radius_of_one_grasp_a_batch_and_given_maps():
+    """R_W = sum_i fmax_i sqrt(1 + mu_i^2) ||G_i||_2 with ||G_i|| = sqrt(1 + gamma^2 r^2) = sqrt 2 for the
+    tetrahedral grasp at r = 2, gamma = 0.5 (test_rounding_margin_in_closed_form): for one grasp
+    (batch shape ()) in the default wrench space and in force space (||G_i|| = 1), for a (2, 1) batch,
+    and from maps passed in (twice the grasp's maps: twice the radius)."""
+    from ellipgrasp.testing import TETRAHEDRON
+
+    fmax, mu = np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.3, 0.5, 0.7, 0.9])
+    g = Grasp(2.0 * TETRAHEDRON, -TETRAHEDRON, mu, fmax, torque_scale=0.5)
+    expected = np.sqrt(2) * np.sum(fmax * np.sqrt(1 + mu**2))
+    assert float(wrench_radius(g)) == pytest.approx(expected, rel=1e-12)
+    assert float(wrench_radius(g, "force")) == pytest.approx(expected / np.sqrt(2), rel=1e-12)  # ||G_i|| = 1
+    batch = Grasp(np.broadcast_to(2.0 * TETRAHEDRON, (2, 1, 4, 3)), -TETRAHEDRON, mu, fmax * [[[1.0]], [[2.0]]],
+                  torque_scale=0.5)
+    np.testing.assert_allclose(wrench_radius(batch), [[expected], [2 * expected]], rtol=1e-12)
+    assert float(wrench_radius(g, maps=2.0 * circular_maps(g))) == pytest.approx(2 * expected, rel=1e-12)
+
+
+def test_psd_sqrt_in_closed_form():
+    """Q diag(w) Q^T has the square root Q diag(sqrt w) Q^T (a rotation Q; a zero eigenvalue and one
+    of -1e-18, rounding below zero, give 0): for one matrix and for a stack."""
+    a = 0.4
+    Q = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    w = np.array([4.0, 0.0, 2.25])
+    M = Q @ np.diag(w) @ Q.T
+    root = Q @ np.diag(np.sqrt(w)) @ Q.T
+    np.testing.assert_allclose(_psd_sqrt(M), root, atol=1e-12)
+    flat = Q @ np.diag([9.0, 1.0, -1e-18]) @ Q.T
+    np.testing.assert_allclose(_psd_sqrt(np.stack([M, flat])), [root, Q @ np.diag([3.0, 1.0, 0.0]) @ Q.T],
+                               atol=1e-8)
+
+
+def test_flat_grasp_is_not_searched_and_the_search_lowers_the_inner_value():
+    """The antipodal pair's GWS is flat: its scalings stay 1 (numpy reference). On 4-contact grasps
+    the search moves scalings below 1 and never raises the threshold value c(t)^T (sum t_i^2
+    M_i)^-1 c(t), recomputed here from the single-ellipsoid model's terms, above its value at t = 1."""
+    pair = Grasp(np.array([[-1.0, 0, 0], [1.0, 0, 0]]), np.array([[1.0, 0, 0], [-1.0, 0, 0]]), 0.5, 2.0)
+    ev = evaluate(pair, "sound", kernel="numpy")
+    for kind in ("threshold", "sqrt", "certificate"):
+        np.testing.assert_array_equal(ev.extras[f"{kind}_scalings"], 1.0)
+    g = random_grasps(12, 4, seed=44)
+    t = evaluate(g, "sound", inner="threshold", kernel="numpy").threshold_scalings
+    centers, shapes = contact_terms(g, resolve_cone("single"))
+
+    def value(t):
+        c = np.einsum("bm,bmD->bD", t, centers[:, :, 0])
+        S = np.einsum("bm,bmDE->bDE", t * t, shapes[:, :, 0])
+        return np.einsum("bD,bD->b", c, np.linalg.solve(S, c[..., None])[..., 0])
+
+    assert np.all(value(t) <= value(np.ones_like(t)) * (1 + 1e-12))
+    assert np.any(value(t) < 0.9 * value(np.ones_like(t))) and np.any(t < 1.0)
+
+
+def test_certificate_never_above_the_exact_epsilon_with_min_forces():
+    """With minimum forces the origin can lie outside the GWS (negative epsilon): the certificate's
+    quality alone stays below the exact epsilon there too (-inf where not certified, lifted to the
+    -|w0| floor), and is positive only where the exact verdict is force closure."""
+    g = random_grasps(20, 4, seed=44)
+    g = Grasp(g.points, g.normals, 0.5, 5.0, np.tile([0.0, 3.0, 2.5, 1.0], (20, 1)))
+    ev = evaluate(g, "sound", inner="certificate", kernel="numpy")
+    exact = evaluate(g, "exact", samples=2000)  # its epsilon is an upper bound of the true one
+    assert 0 < np.sum(~exact.force_closure) and np.any(np.isfinite(ev.certificate_radius))
+    assert np.all(ev.quality <= exact.epsilon + 1e-9)
+    assert not np.any(ev.force_closure & ~exact.force_closure)
+
+
+def test_kernel_option_picks_the_searches_and_weights(monkeypatch):
+    """kernel="numpy" runs the numpy scaling search and weights, never the compiled ones, and the
+    default the compiled ones (so the tests comparing the two compare different code);
+    _certificate's own default is the numpy weights."""
+    from ellipgrasp.methods._kernels import scalings
+
+    g = random_grasps(3, 4, seed=44)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the other implementation ran")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(scalings, "compiled_scalings", refuse)
+        patch.setattr(scalings, "compiled_weights", refuse)
+        evaluate(g, "sound", kernel="numpy", scaling_rounds=1)
+        centers, shapes = contact_terms(g, resolve_cone("single"))
+        t = np.ones((3, 4))
+        _certificate(t, centers[:, :, 0], shapes[:, :, 0], _psd_sqrt(shapes[:, :, 0]))
+    with monkeypatch.context() as patch:
+        patch.setattr(sound_module, "search_scalings", refuse)
+        patch.setattr(sound_module, "optimal_weights", refuse)
+        evaluate(g, "sound", scaling_rounds=1)

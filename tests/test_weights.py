@@ -123,3 +123,34 @@ def test_the_weights_keep_the_leading_batch_shape():
     assert beta.shape == (2, 5, 3) and phi.shape == (2, 5) and S.shape == (2, 5, 6, 6)
     np.testing.assert_array_equal(beta.reshape(10, 3), flat[0])
     np.testing.assert_array_equal(phi.reshape(10), flat[1])
+
+
+@pytest.mark.parametrize("contacts", [3, 4, 5])
+def test_newton_reaches_rounding_in_fifteen_steps(contacts):
+    """Newton's method converges fast near the maximum: 15 steps give phi to rounding (1e-12) of the
+    50-step answer on these sums (measured: 10 to 12 suffice; the scaling searches allow 30 to 40),
+    where 4 steps are still off by about 1 %."""
+    M, c = _sums(40, contacts, seed=60 + contacts)
+    phi = optimal_weights(M, c)[1]
+    np.testing.assert_allclose(optimal_weights(M, c, 15)[1], phi, rtol=1e-12)
+    assert np.max(np.abs(optimal_weights(M, c, 4)[1] / phi - 1.0)) > 1e-3
+
+
+def test_balls_start_at_their_optimum():
+    """Balls M_i = r_i^2 I sum to the ball of radius sum r: the weights r_i / sum r make the outer
+    ellipsoid exact, S = (sum r)^2 I and phi = |c|^2 / (sum r)^2. start_weights gives those weights
+    (radii below 1 in any units; each grasp its own), floored at FLOOR / m for a ball 1e-9 the size
+    of the others and renormalised; optimal_weights keeps them."""
+    from ellipgrasp.methods._weights import start_weights
+
+    radii = np.array([[0.01, 0.02, 0.03], [3.0, 1.0, 1e-9]])
+    M = radii[:, :, None, None] ** 2 * np.eye(6)
+    expected = radii / radii.sum(axis=1, keepdims=True)
+    expected[1, 2] = FLOOR / 3
+    expected /= expected.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(start_weights(M), expected, rtol=1e-12)
+    c = np.array([[0.05, 0.0, 0.01, 0.0, 0.0, 0.02], [1.0, 2.0, 0.0, 0.0, 0.0, 0.0]])
+    beta, phi, S = optimal_weights(M[:1], c[:1])
+    np.testing.assert_allclose(beta, expected[:1], rtol=1e-9)
+    assert phi[0] == pytest.approx(np.sum(c[0] ** 2) / 0.06**2, rel=1e-12)
+    np.testing.assert_allclose(S[0], 0.06**2 * np.eye(6), rtol=1e-12)
