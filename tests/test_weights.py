@@ -154,3 +154,21 @@ def test_balls_start_at_their_optimum():
     np.testing.assert_allclose(beta, expected[:1], rtol=1e-9)
     assert phi[0] == pytest.approx(np.sum(c[0] ** 2) / 0.06**2, rel=1e-12)
     np.testing.assert_allclose(S[0], 0.06**2 * np.eye(6), rtol=1e-12)
+
+
+@pytest.mark.parametrize("weights", ["numpy", "compiled"])
+def test_a_contact_flat_along_the_centre_gets_the_floor_and_the_weights_stay_on_the_simplex(weights):
+    """Planar shapes M_1 = diag(0, 1) (flat along c = (1, 0)) and balls diag(r^2, 1) for the others:
+    M_1 x = 0 at every weight, so the Newton system is singular and the fixed-point step takes over.
+    phi = c^T S^-1 c with S_xx = sum_{i > 1} r_i^2 / beta_i is largest for beta_1 on the floor
+    FLOOR / m and the others ~ r_i on the rest: phi = (1 - FLOOR / m) / (sum r)^2, the weights
+    summing to 1."""
+    for radii in ([1.0], [1.0, 2.0]):
+        m = len(radii) + 1
+        M = np.array([[np.diag([0.0, 1.0])] + [np.diag([r**2, 1.0]) for r in radii]])
+        c = np.array([[1.0, 0.0]])
+        beta, phi = (optimal_weights(M, c) if weights == "numpy" else compiled_weights(M, c))[:2]
+        rest = 1.0 - FLOOR / m
+        np.testing.assert_allclose(beta[0], [FLOOR / m] + [rest * r / sum(radii) for r in radii], rtol=1e-9)
+        assert beta[0].sum() == pytest.approx(1.0, abs=1e-14)
+        assert phi[0] == pytest.approx(rest / sum(radii) ** 2, rel=1e-12)

@@ -124,14 +124,15 @@ def _active_direction(M, beta, x, S, floor):
     g.d (B,): the ascent of the quadratic model over d with sum d = 0 and d_i >= 0 for the weights
     at the floor (:func:`qp_direction`); where that fails (a singular system, no ascent) the
     fixed-point step ``beta* - beta`` with ``beta*_i ~ sqrt(x^T M_i x)`` (each at least 1e-6 of the
-    total) and its gain."""
+    total, summing to 1) and its gain."""
     g, H, q = derivatives(M, beta, x, S)
     d = qp_direction(g, H, beta <= floor)
     d = d / np.maximum(1.0, np.max(np.abs(d), axis=1, keepdims=True) / MAX_STEP)  # a trust region on the simplex
     gain = np.einsum("bm,bm->b", g, d)
     size = np.sqrt(np.maximum(q, 0.0))
     total = size.sum(axis=1, keepdims=True)
-    target = np.where(total > 0.0, np.maximum(size, 1e-6 * total) / np.where(total > 0.0, total, 1.0), beta)
+    target = np.maximum(size, 1e-6 * total)  # renormalised: the step stays on the simplex (sum d = 0)
+    target = np.where(total > 0.0, target / np.where(total > 0.0, target.sum(axis=1, keepdims=True), 1.0), beta)
     bad = ~(np.all(np.isfinite(d), axis=1) & (gain > 0.0))
     d = np.where(bad[:, None], target - beta, d)
     return d, np.where(bad, np.einsum("bm,bm->b", g, d), gain)

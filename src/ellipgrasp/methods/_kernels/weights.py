@@ -184,10 +184,13 @@ def _active_direction(Mi, t, beta, w, floor):
     total = 0.0  # the fixed-point step
     for i in range(m):
         total += np.sqrt(max(w.q[i], 0.0))
+    floored = 0.0  # the targets' sum, to renormalise them: the step stays on the simplex
+    for i in range(m):
+        floored += max(np.sqrt(max(w.q[i], 0.0)), 1e-6 * total)
     gain = 0.0
     for i in range(m):
         size = np.sqrt(max(w.q[i], 0.0))
-        target = max(size, 1e-6 * total) / total if total > 0.0 else beta[i]
+        target = max(size, 1e-6 * total) / floored if total > 0.0 else beta[i]
         w.d[i] = target - beta[i]
         gain += w.g[i] * w.d[i]
     return gain
