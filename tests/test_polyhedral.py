@@ -162,6 +162,10 @@ def test_circumscribed_pyramid_is_the_inscribed_one_of_wider_friction():
         np.testing.assert_array_equal(verdict, polyhedral_force_closure(wide, sides))
         assert np.any(verdict & ~polyhedral_force_closure(g, sides))
         assert np.all(polyhedral_epsilon(g, sides, circumscribed=True) >= polyhedral_epsilon(g, sides))
+    many = random_grasps(40, 3, seed=4, friction=0.5)  # the LP verdict is the hull's, for the sides asked
+    four = polyhedral_force_closure(many, 4, circumscribed=True)
+    np.testing.assert_array_equal(four, polyhedral_epsilon(many, 4, circumscribed=True) > 0)
+    assert np.any(four != polyhedral_force_closure(many, 6, circumscribed=True))
 
 
 @pytest.mark.parametrize("kwargs, message", [

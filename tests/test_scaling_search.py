@@ -1,6 +1,8 @@
 """The per-contact scaling search shared by the ellipsoid and sound methods (methods/_scaling.py),
 on objectives whose path is followed by hand."""
 
+import warnings
+
 import numpy as np
 
 from ellipgrasp.methods._scaling import IMPROVE, lower, search_scalings
@@ -8,11 +10,13 @@ from ellipgrasp.methods._scaling import IMPROVE, lower, search_scalings
 
 def test_lower_asks_for_a_relative_gain():
     """a is lower than b only by more than IMPROVE |b| (1e-9); any finite a is lower than b = inf,
-    and inf is not lower than inf."""
+    and inf is not lower than inf (silently)."""
     assert IMPROVE == 1e-9
     a = np.array([1.0 - 1e-10, 1.0 - 2e-9, 10.0 - 5e-9, 10.0 - 2e-8, 5.0, np.inf, -3.0])
     b = np.array([1.0, 1.0, 10.0, 10.0, np.inf, np.inf, -3.0 + 1e-8])
-    result = lower(a, b)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # inf - inf: no "invalid value" warning reaches the caller
+        result = lower(a, b)
     assert result.dtype == bool
     np.testing.assert_array_equal(result, [False, True, False, True, True, False, True])
 

@@ -172,3 +172,42 @@ def test_a_contact_flat_along_the_centre_gets_the_floor_and_the_weights_stay_on_
         np.testing.assert_allclose(beta[0], [FLOOR / m] + [rest * r / sum(radii) for r in radii], rtol=1e-9)
         assert beta[0].sum() == pytest.approx(1.0, abs=1e-14)
         assert phi[0] == pytest.approx(rest / sum(radii) ** 2, rel=1e-12)
+
+
+def _best_on_faces(g, H, at):
+    """max g.d + d^T H d / 2 over sum d = 0 and d_i >= 0 where ``at``, by brute force: every subset
+    of the ``at`` weights held at 0, its equality-constrained stationary point (a KKT solve), the
+    best feasible one."""
+    m = len(g)
+    best, value = None, -np.inf
+    candidates = np.flatnonzero(at)
+    for mask in range(2 ** len(candidates)):
+        held = np.zeros(m, dtype=bool)
+        held[candidates[[bool(mask >> k & 1) for k in range(len(candidates))]]] = True
+        free = np.flatnonzero(~held)
+        d = np.zeros(m)
+        if len(free) > 1:  # one free weight or none: sum d = 0 leaves only d = 0
+            K = np.zeros((len(free) + 1, len(free) + 1))
+            K[:-1, :-1], K[:-1, -1], K[-1, :-1] = H[np.ix_(free, free)], 1.0, 1.0
+            d[free] = np.linalg.solve(K, np.concatenate([-g[free], [0.0]]))[:-1]
+        if np.all(d[at] >= -1e-12) and g @ d + d @ H @ d / 2 > value:
+            best, value = d, g @ d + d @ H @ d / 2
+    return best
+
+
+def test_the_active_set_direction_solves_its_quadratic_program():
+    """qp_direction against brute force over all faces, on 400 random concave problems of 3 to 6
+    weights (H = -A A^T - 0.1 I), some weights at the floor (never all: the weights sum to 1): the
+    same maximiser to 1e-9."""
+    from ellipgrasp.methods._weights import qp_direction
+
+    rng = np.random.default_rng(11)
+    for m in (3, 4, 5, 6):
+        A = rng.normal(size=(100, m, m))
+        H = -np.einsum("bij,bkj->bik", A, A) - 0.1 * np.eye(m)
+        g = rng.normal(size=(100, m))
+        at = rng.random((100, m)) < 0.8
+        at[np.arange(100), rng.integers(m, size=100)] = False  # weights sum to 1: never all at the floor
+        d = qp_direction(g, H, at)
+        expected = np.array([_best_on_faces(g[b], H[b], at[b]) for b in range(100)])
+        np.testing.assert_allclose(d, expected, atol=1e-9)
