@@ -5,7 +5,6 @@ import importlib.util
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -246,13 +245,18 @@ def test_reader_refuses_python_values_json_cannot_hold():
         ("--out", "", "--out: cannot write 'MISSING': it is a folder."),
     ],
 )
-def test_show_output_paths_are_checked_first(tmp_path, capsys, option, path, message):
-    """An output path show cannot write is a one-line error naming the option, before any work."""
+def test_show_output_paths_are_checked_first(tmp_path, capsys, monkeypatch, option, path, message):
+    """An output path show cannot write is a one-line error naming the option, before any work (the
+    object is never loaded)."""
+    import ellipgrasp.mesh
+
+    def loaded(*args, **kwargs):
+        raise AssertionError("show loaded the object before checking its output paths")
+
+    monkeypatch.setattr(ellipgrasp.mesh, "resolve_object", loaded)
     target = str(tmp_path / path) if path else str(tmp_path)
-    start = time.perf_counter()
     assert main(["show", "box", "--grasp", str(EXAMPLE), option, target]) == 2
     assert message.replace("MISSING", target) in _one_error_line(capsys)
-    assert time.perf_counter() - start < 5.0
 
 
 def test_show_write_failure_names_the_option(tmp_path, capsys, monkeypatch):
