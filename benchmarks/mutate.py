@@ -122,6 +122,10 @@ def explained() -> dict[str, tuple[str, str]]:
     return found
 
 
+def _percent(part: int, whole: int) -> str:
+    return f"{100 * part / whole:.1f} %" if whole else "-"
+
+
 def report(table: dict[str, dict[str, str]]) -> str:
     """The kill rate per module (killed, timed out and crashed, over those and the survivors and the
     mutants no test reaches; mutants not run yet are left out), how many survivors are explained in
@@ -140,22 +144,20 @@ def report(table: dict[str, dict[str, str]]) -> str:
         missed = counts["survived"] + counts["no tests"] + counts["suspicious"]
         totals.update(killed=killed, missed=missed, mutants=len(statuses), survived=counts["survived"],
                       untested=counts["no tests"], pending=counts["not run"])
-        rate = f"{100 * killed / (killed + missed):.1f} %" if killed + missed else "-"
         known = [reasons[name][0] for name, status in statuses.items() if status == "survived" and name in reasons]
         same = sum(kind in EQUIVALENT_KINDS for kind in known)
         totals.update(explained=len(known), same=same)
-        score = f"{100 * killed / (killed + missed - same):.1f} %" if killed + missed - same else "-"
         lines.append(f"| {module} | {len(statuses)} | {killed} | {counts['survived']} | {len(known)} | "
-                     f"{counts['no tests']} | {counts['not run']} | {rate} | {score} |")
+                     f"{counts['no tests']} | {counts['not run']} | {_percent(killed, killed + missed)} | "
+                     f"{_percent(killed, killed + missed - same)} |")
         for name, status in sorted(statuses.items()):
             if status in ("survived", "no tests", "suspicious") and name not in reasons:
                 function, _, number = name.rpartition("__mutmut_")
                 survivors[function][status].append(int(number))
-    rate = f"{100 * totals['killed'] / (totals['killed'] + totals['missed']):.1f} %" if totals["missed"] else "-"
-    counted = totals["killed"] + totals["missed"] - totals["same"]
-    score = f"{100 * totals['killed'] / counted:.1f} %" if totals["missed"] else "-"
+    whole = totals["killed"] + totals["missed"]
     lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['survived']} | {totals['explained']} | "
-                 f"{totals['untested']} | {totals['pending']} | {rate} | {score} |")
+                 f"{totals['untested']} | {totals['pending']} | {_percent(totals['killed'], whole)} | "
+                 f"{_percent(totals['killed'], whole - totals['same'])} |")
     lines += ["", f"Survivors not explained in benchmarks/mutation_survivors.txt, by function "
                   f"({totals['missed'] - totals['explained']}; mutant numbers; `mutmut show NAME__mutmut_N` in "
                   "build/mutation shows one):", ""]
