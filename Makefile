@@ -29,8 +29,9 @@ lint: $(BIN)/.installed
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/mypy
 
+# The suite runs on two pytest-xdist workers (CI has 2 cores; the kernels' own threads fill the gaps).
 test: $(BIN)/.installed browser lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 # The API reference from the docstrings (pdoc), the modules listed in docs/api_modules.txt.
 docs: $(BIN)/.installed

@@ -11,8 +11,22 @@ from ellipgrasp.mesh import distinct_choices
 from ellipgrasp.testing import random_grasps
 
 
+@pytest.fixture
+def small_quick_bench(monkeypatch):
+    """``--quick`` with smaller batches still (the keys do not depend on the sizes; this keeps the test
+    to seconds on a busy 2-core machine)."""
+    from ellipgrasp.studies import bench, bench_accurate, bench_workloads
+
+    monkeypatch.setattr(bench, "QUICK", {"batch": {3: 4_000, 4: 4_000, 5: 2_000}, "polyhedral": {3: 1, 4: 1, 5: 0},
+                                         "stream": 200_000, "soft": {2: 4_000, 4: 4_000},
+                                         "soft_polyhedral": {2: 1, 4: 0}})
+    monkeypatch.setitem(bench.METHOD_GRASPS, True, 1)
+    monkeypatch.setitem(bench_workloads.SIZES, "quick", {"grasps": 1_000, "polyhedral": 0})
+    monkeypatch.setitem(bench_accurate.SIZES, "quick", {"grasps": 20, "repeats": 1})
+
+
 @pytest.mark.slow
-def test_bench_quick_json_has_every_figure(capsys):
+def test_bench_quick_json_has_every_figure(capsys, small_quick_bench):
     """The JSON object has the documented keys, keyed by contact count, with positive values."""
     assert main(["bench", "--quick", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)

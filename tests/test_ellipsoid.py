@@ -63,20 +63,26 @@ def _line_root(A, c, u, m):
     f = lambda d: (d * u - c) @ A @ (d * u - c) - m
     if c @ A @ c < m:
         return -brentq(f, -1e4, 0.0, xtol=1e-14)  # the nearer root is on the -u side
-    ds = np.linspace(0.0, 10 * np.linalg.norm(c), 200001)
-    vals = np.array([f(d) for d in ds[:: 100]])
+    ds = np.linspace(0.0, 10 * np.linalg.norm(c), 2001)
+    r = ds[:, None] * u - c
+    vals = np.einsum("ki,ij,kj->k", r, A, r) - m
     k = np.flatnonzero(vals <= 0)
     if len(k) == 0:
         return None
-    return -brentq(f, 0.0, ds[:: 100][k[0]], xtol=1e-14)
+    return -brentq(f, 0.0, ds[k[0]], xtol=1e-14)
 
 
 def _brute_distance(A_inv, c, m, rng):
     """Signed distance to the boundary: support-function minimum inside, convex QP outside."""
     A = np.linalg.inv(A_inv)
     if c @ A @ c < m:
-        h = lambda u: (u @ c + np.sqrt(m * u @ A_inv @ u)) / np.linalg.norm(u)
-        runs = [minimize(h, rng.normal(size=len(c)), method="BFGS", options={"gtol": 1e-11}) for _ in range(12)]
+        def h(u):  # the support function over |u|, and its gradient
+            n, s = np.linalg.norm(u), np.sqrt(m * u @ A_inv @ u)
+            value = u @ c + s
+            return value / n, (c + m * A_inv @ u / s) / n - value * u / n**3
+
+        runs = [minimize(h, rng.normal(size=len(c)), jac=True, method="BFGS", options={"gtol": 1e-11})
+                for _ in range(12)]
         return min(r.fun for r in runs)
     cons = {"type": "ineq", "fun": lambda w: m - (w - c) @ A @ (w - c)}
     r = minimize(lambda w: w @ w, c, constraints=[cons], method="SLSQP", options={"ftol": 1e-15, "maxiter": 1000})
@@ -334,7 +340,15 @@ def test_exact_distance_of_a_symmetric_grasp_is_rotation_invariant_and_matches_b
     c, A_inv, _ = gws_ellipsoids(g)
     j = int(np.argmin(ev.combination_distance))
     L = np.linalg.cholesky(4.0 * A_inv[j])
-    best = min(minimize(lambda u: np.linalg.norm(c[j] + L @ (u / np.linalg.norm(u))), rng.normal(size=6),
-                        method="Nelder-Mead", options={"maxiter": 20000, "xatol": 1e-10, "fatol": 1e-12}).fun
+
+    def gap(u):  # |c + L v| with v = u / |u|, and its gradient in u
+        n = np.linalg.norm(u)
+        v = u / n
+        p = c[j] + L @ v
+        f = np.linalg.norm(p)
+        q = L.T @ p / f
+        return f, (q - v * (v @ q)) / n
+
+    best = min(minimize(gap, rng.normal(size=6), jac=True, method="BFGS", options={"gtol": 1e-12}).fun
                for _ in range(20))
     assert values[-1] == pytest.approx(best, rel=1e-6)

@@ -12,8 +12,15 @@ pytestmark = pytest.mark.slow  # a study smoke test: runs in make test
 
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
+    """``--quick`` with fewer grasps still (what the tests check does not depend on the sizes; the
+    hulls of 4-contact grasps take a second each)."""
+    from ellipgrasp.studies.reproduce import report
+
     out = tmp_path_factory.mktemp("report")
-    assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
+    smaller = {"table_grasps": 2, "agreement_grasps": 80, "hull_grasps": 3, "zero_checks": 1, "step_deg": 5.0}
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(report, "QUICK", smaller)
+        assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
     return out
 
 
