@@ -1,7 +1,7 @@
 """Compiled (numba) kernels of the ellipsoid method: one pass per grasp, no eigen-decomposition
 (formulas and the special cases: docs/method.md#implementation).
 
-- Verdict and verdict + d_min of spatial batches run over lanes of 32 grasps (``lanes``,
+- Verdict and verdict + d_min of spatial batches run over lanes of 64 grasps (``lanes``,
   ``lane_passes``): an LDL^T factor of ``S = A_j^-1`` per combination, ``e = c^T A c``, ``e < m`` with
   early rejection; d1 along ``h = A c``; d2 only where the trace bound of the exact distance is below
   the grasp's smallest d1, its confocal roots queued and iterated side by side (``lane_roots``).

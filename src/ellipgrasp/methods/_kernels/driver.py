@@ -111,8 +111,9 @@ def _flagged(res, start, stop):
 PATHS = {"full_spatial": _full_spatial_range, "terms": _terms_range, "lanes": _lane_range,
          "summary_spatial": _summary_spatial_range}
 
-#: Spatial verdict and verdict + d_min batches below this size run one grasp at a time.
-LANES_FROM = 8
+#: Spatial verdict and verdict + d_min batches below this size run one grasp at a time (a lane group's
+#: set-up costs about as much as 30 to 100 grasps one at a time, fewer for force-closure-heavy batches).
+LANES_FROM = 48
 
 #: Threads for batches (numba's thread count: the cores, or NUMBA_NUM_THREADS).
 THREADS = max(1, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))

@@ -36,11 +36,11 @@ from ellipgrasp.methods._kernels.pole import centre_distance
 #: Kernel modes (driver.SUMMARY, driver.VERDICT).
 SUMMARY, VERDICT = 1, 2
 
-#: A thread's lane work arrays: the lanes' grasp indices (V,), the work array W (SLOTS, V), the terms
-#: C (m, k, 6, V) and M (m, k, 21, V), per combination the matrices Sj (J, 21, V), centres cj (J, 6, V)
-#: and distance bounds lbj (J, V) kept for d2, d2's work array R (lane_roots.SLOTS, V), and the
-#: queue of (lane, combination) pairs whose d2 is needed: pv, pj (V J,), their prepared state
-#: Q (lane_roots.QSLOTS, V J) and their d2 (V J,).
+#: A thread's lane work arrays (V = lanes.V grasps side by side): the lanes' grasp indices (V,), the
+#: work array W (SLOTS, V), the terms C (m, k, 6, V) and M (m, k, 21, V), per combination the matrices
+#: Sj (J, 21, V), centres cj (J, 6, V) and distance bounds lbj (J, V) kept for d2, d2's work array
+#: R (lane_roots.SLOTS, V), and the queue of (lane, combination) pairs whose d2 is needed: pv, pj (V J,),
+#: their prepared state Q (lane_roots.QSLOTS, V J) and their d2 (V J,).
 #: S6 (6, 6): one lane's matrix unpacked.
 Lanes = namedtuple("Lanes", ["idx", "W", "C", "M", "Sj", "cj", "lbj", "R", "pv", "pj", "Q", "d2", "S6"])
 

@@ -16,8 +16,9 @@ from numba import njit
 
 from ellipgrasp.methods._kernels.linalg import FLAT_PIVOT
 
-#: Grasps per lane group (four AVX2 registers of float64, or two AVX-512 ones).
-V = 32
+#: Grasps per lane group. Of 16, 32, 64 and 128, 64 ran the 4-contact planner workloads fastest (2-core AMD
+#: EPYC, AVX2, 2026-12-17: 5-20 % above 32, whose per-group steps cost more per grasp; 128 and 16 were slower).
+V = 64
 #: Packed entries of a symmetric 6x6 matrix, and each entry's row and column.
 PACKED = 21
 ROWS = np.array([r for r in range(6) for _ in range(r + 1)], dtype=np.int64)
