@@ -179,3 +179,30 @@ def test_lp_verdict_arguments_are_named(kwargs, message):
     with pytest.raises(ValueError) as error:
         polyhedral_force_closure(**arguments)
     assert str(error.value) == message
+
+
+def _six_contacts_on_a_sphere():
+    """Two 6-contact grasps of the unit sphere (inward normals, friction 0.5): the octahedral one
+    (opposed pairs on three axes: force closure) and one on the cap within 30 deg of the top, where
+    every normal points within 30 deg of straight down, so every contact force (within 26.6 deg of
+    its normal) has a downward component: no contact forces can resist a downward push, and the
+    grasp is not force closure."""
+    octahedron = np.vstack([np.eye(3), -np.eye(3)])
+    polar = np.radians([0.0, 20.0, 20.0, 20.0, 30.0, 30.0])
+    azimuth = np.radians([0.0, 0.0, 120.0, 240.0, 60.0, 180.0])
+    cap = np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)], axis=-1)
+    points = np.stack([octahedron, cap])
+    return Grasp(points, -points, 0.5, 5.0, torque_scale=1.0)
+
+
+def test_lp_paths_take_grasps_too_large_for_a_hull():
+    """With 6 contacts and 10 sides the L-infinity hull would need 11^6 = 1.77 million points: the hull
+    test refuses, naming the limit, while the LP verdict and the LP distance (no hull) answer, and
+    agree with the geometry."""
+    g = _six_contacts_on_a_sphere()
+    with pytest.raises(ValueError, match="1,771,561 hull points per grasp"):
+        evaluate(g, "polyhedral", sides=10)
+    np.testing.assert_array_equal(polyhedral_force_closure(g, sides=10), [True, False])
+    lp = evaluate(g, "polyhedral", sides=10, test="lp")
+    np.testing.assert_array_equal(lp.force_closure, [True, False])
+    assert lp.quality[0] > 0.0 >= lp.quality[1]

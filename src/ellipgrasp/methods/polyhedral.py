@@ -38,10 +38,11 @@ MAX_SIDES = 360
 MAX_HULL_POINTS = 1_000_000
 
 
-def checked_sides(grasp: Grasp, sides: Any, norm: str) -> int:
-    """Validated pyramid ``sides`` (None: 6) for this grasp; ValueError when the hull would exceed
-    :data:`MAX_HULL_POINTS` points or ``sides`` is given for a planar grasp (a planar cone is
-    exactly its two edges)."""
+def checked_sides(grasp: Grasp, sides: Any, norm: str, hull: bool = True) -> int:
+    """Validated pyramid ``sides`` (None: 6) for this grasp; ValueError when ``sides`` is given for a
+    planar grasp (a planar cone is exactly its two edges) or, for a ``hull`` (not the LP paths, whose
+    programs have one column per pyramid vertex), when the hull would exceed :data:`MAX_HULL_POINTS`
+    points."""
     if grasp.dim == 2:
         if sides is not None:
             raise ValueError(f"sides applies to spatial grasps only (a planar friction cone is exactly its two "
@@ -56,7 +57,7 @@ def checked_sides(grasp: Grasp, sides: Any, norm: str) -> int:
         V += 2 if not np.any(grasp.min_force > 0.0) else 4
     m = grasp.contact_count
     points = V**m if norm == "linf" else V * m
-    if points > MAX_HULL_POINTS:
+    if hull and points > MAX_HULL_POINTS:
         raise ValueError(f"sides: {m} contacts with {V} pyramid vertices each give {points:,} hull points per grasp "
                          f"(norm {norm!r}); at most {MAX_HULL_POINTS:,}: use fewer sides or contacts, or norm='l1'.")
     return sides
@@ -231,7 +232,7 @@ def polyhedral_force_closure(grasp: Grasp, sides: int | None = None, norm: Norm 
         raise ValueError(f"grasp must be an ellipgrasp.Grasp; got {type(grasp).__name__}.")
     require_choice(norm, "norm", NORMS)
     require_choice(space, "space", SPACES)
-    sides = checked_sides(grasp, sides, norm)
+    sides = checked_sides(grasp, sides, norm, hull=False)
     vertices = wrench_vertices(grasp.reshape(-1), sides, space, require_bool(circumscribed, "circumscribed"))
     return _lp_verdicts(vertices, norm).reshape(grasp.batch_shape)
 
@@ -269,7 +270,7 @@ def evaluate_polyhedral(
     require_choice(space, "space", SPACES)
     require_choice(test, "test", TESTS)
     circumscribed = require_bool(circumscribed, "circumscribed")
-    sides = checked_sides(grasp, sides, norm)
+    sides = checked_sides(grasp, sides, norm, hull=test == "hull")
     batch = grasp.batch_shape
     vertices = wrench_vertices(grasp.reshape(-1), sides, space, circumscribed)  # (B, m, V, D)
     options = {"sides": sides, "norm": norm, "space": space, "test": test, "circumscribed": bool(circumscribed)}

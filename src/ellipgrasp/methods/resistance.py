@@ -140,7 +140,7 @@ def _ellipsoid(grasp: Grasp, directions: np.ndarray, cone: Any, weights: str, sp
 
 def _polyhedral(grasp: Grasp, directions: np.ndarray, sides: int | None, norm: Norm, space: Space) -> np.ndarray:
     """(B, N) resistance of the pyramid model by LP (normalised units)."""
-    vertices = wrench_vertices(grasp, checked_sides(grasp, sides, norm), space)  # (B, m, V, D)
+    vertices = wrench_vertices(grasp, checked_sides(grasp, sides, norm, hull=False), space)  # (B, m, V, D)
     B, N = directions.shape[:2]
 
     def one(item):
