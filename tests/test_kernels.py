@@ -357,3 +357,33 @@ def test_screening_scores_of_a_model_without_kernels_come_from_the_reference():
     np.testing.assert_array_equal(verdict, exact.force_closure)
     np.testing.assert_allclose(quality, exact.quality, rtol=1e-12, atol=1e-12)
     assert 0 < verdict.sum() < len(verdict)
+
+
+def test_grasps_the_kernels_flag_are_the_references_in_every_mode(monkeypatch):
+    """Every other grasp flagged by hand (status 1, as the kernels flag a nearly singular matrix or an
+    unsettled root): the batch equals the numpy reference, with early rejection too, where a flagged
+    rejected grasp keeps its rejection margin (not its d_min), and the flagged grasps are counted."""
+    from ellipgrasp.methods import _kernels, compiled
+
+    real_run = _kernels.run
+
+    def flagging_run(combos, mode, **inputs):
+        res, per, _ = real_run(combos, mode, **inputs)
+        res[-1, ::2] = 1.0
+        res[:-1, ::2] = np.nan  # what the reference must replace
+        if mode == _kernels.FULL:
+            per[:, ::2] = np.nan
+        return res, per, int(np.count_nonzero(res[-1] == 1.0))
+
+    g = random_grasps(300, 4, seed=21)
+    monkeypatch.setattr(_kernels, "run", flagging_run)
+    monkeypatch.setattr(compiled, "COUNTS", {"grasps": 0, "deferred": 0})
+    early = evaluate(g, early_rejection=True)
+    reference = evaluate(g, early_rejection=True, kernel="numpy")
+    np.testing.assert_array_equal(early.force_closure, reference.force_closure)
+    np.testing.assert_allclose(early.quality, reference.quality, rtol=1e-9, atol=1e-12)
+    rejected = ~reference.force_closure[::2]
+    assert rejected.sum() > 50  # flagged rejected grasps: their margin differs from their d_min
+    assert not np.allclose(reference.quality[::2][rejected], evaluate(g[::2][rejected], kernel="numpy").quality)
+    assert compiled.COUNTS == {"grasps": 300, "deferred": 150}
+    assert_same(evaluate(g), evaluate(g, kernel="numpy"))

@@ -211,3 +211,16 @@ def test_the_active_set_direction_solves_its_quadratic_program():
         d = qp_direction(g, H, at)
         expected = np.array([_best_on_faces(g[b], H[b], at[b]) for b in range(100)])
         np.testing.assert_allclose(d, expected, atol=1e-9)
+
+
+def test_a_singular_system_in_a_batch_leaves_the_others_solved():
+    """_solve_each on a batch with one singular matrix: the regular rows get their solutions (here
+    closed forms: I x = r and 2 I x = r), the singular row NaN."""
+    from ellipgrasp.methods._weights import _solve_each
+
+    K = np.stack([np.eye(3), np.zeros((3, 3)), 2.0 * np.eye(3)])
+    rhs = np.array([[1.0, 2.0, 3.0], [1.0, 1.0, 1.0], [4.0, -2.0, 6.0]])
+    x = _solve_each(K, rhs)
+    np.testing.assert_array_equal(x[0], [1.0, 2.0, 3.0])
+    assert np.all(np.isnan(x[1]))
+    np.testing.assert_array_equal(x[2], [2.0, -1.0, 3.0])

@@ -168,8 +168,7 @@ def face_solution(g: np.ndarray, H: np.ndarray, held: np.ndarray):
     K[:, diagonal, diagonal] = np.where(free, K[:, diagonal, diagonal], 1.0)
     K[:, :m, m], K[:, m, :m] = free, free
     rhs = np.concatenate([np.where(free, -g, 0.0), np.zeros((B, 1))], axis=1)
-    with np.errstate(all="ignore"):
-        sol = _solve_each(K, rhs)
+    sol = _solve_each(K, rhs)  # np.linalg sets its own floating-point error state
     return sol[:, :m], sol[:, m]
 
 
