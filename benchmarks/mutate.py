@@ -81,6 +81,15 @@ def prepare(fresh: bool) -> None:
         else:
             shutil.copy2(source, target)
     (WORK / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text() + _config())
+    # numba checks a cached kernel against its own file's stamp only, not against the files of the
+    # kernels it calls: a cache kept in the mutants' copy from older sources can load stale machine code
+    # (it did: an old optimal-weights fallback). The kernels are never mutated, so the checkout's own
+    # cache (valid after `ellipgrasp warmup`) replaces the copy's.
+    cache = Path("src/ellipgrasp/methods/_kernels/__pycache__")
+    if (WORK / "mutants" / cache).exists():
+        shutil.rmtree(WORK / "mutants" / cache)
+        if (ROOT / cache).is_dir():
+            shutil.copytree(ROOT / cache, WORK / "mutants" / cache)
 
 
 def run(patterns: list[str], minutes: float | None) -> None:

@@ -91,3 +91,21 @@ def test_evaluate_stream_passes_the_method_on():
     assert [p.method for p in parts] == ["polyhedral", "polyhedral"]
     np.testing.assert_array_equal(np.concatenate([p.force_closure for p in parts]),
                                   evaluate(g, "polyhedral", test="lp").force_closure)
+
+
+def test_the_kernel_profile_prints_every_workload_and_the_one_grasp_split():
+    """benchmarks/profile_kernels.py on small batches: a row per 4-contact planner workload (4 objects x
+    2 samplers) with a time per mode for its force-closure and rejected grasps, and one grasp's split
+    into the kernel and the Python around it (how large: the script's business)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "profile_kernels.py"
+    out = subprocess.run([sys.executable, str(script), "--grasps", "400"], capture_output=True, text=True,
+                         timeout=600, check=True).stdout
+    objects = {"Stanford", "icosphere", "box", "cylinder", "capsule"}  # the bunny, or its stand-in
+    rows = [line for line in out.splitlines() if line.split()[:1] and line.split()[0] in objects]
+    assert len(rows) == 8 and {line.split()[0] for line in rows} >= {"box", "cylinder", "capsule"}
+    assert all(line.count(" / ") == 4 for line in rows)  # four modes, force closure / rejected
+    assert "of which the kernel call" in out and "the Python around it" in out

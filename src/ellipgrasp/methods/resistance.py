@@ -35,7 +35,7 @@ from ellipgrasp.units import to_unit_free
 from ellipgrasp.wrench import wrench_dimension
 
 RESISTANCE_METHODS = ("exact", "ellipsoid", "polyhedral")
-#: Eigenvalues of a combination's shape below this share of its largest span no direction (a flat GWS).
+#: Eigenvalues of a combination's shape at or below this share of its largest span no direction (a flat GWS).
 FLAT_TOLERANCE = 1e-12
 #: A direction (or centre) whose share outside a flat ellipsoid's span exceeds this leaves it at once.
 SPAN_TOLERANCE = 1e-9
