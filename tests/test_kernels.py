@@ -346,14 +346,17 @@ def test_reference_share_counts_since_a_snapshot(monkeypatch):
 
 def test_screening_scores_of_a_model_without_kernels_come_from_the_reference():
     """The "tight" cone model has no compiled terms: its screening scores are evaluate's (early
-    rejection) values, verdict for verdict and d_min to rounding."""
+    rejection) values, verdict for verdict and d_min to rounding (a reference point off the origin,
+    and a max force of 1, below which no min force is allowed for this model: the scores have none)."""
     from ellipgrasp.methods.compiled import KERNEL_MODELS, screening_scores
 
     assert "tight" not in KERNEL_MODELS
     obj = demo_object()
-    g = facet_grasps(obj, 4, 200, 0.6, 4.0, seed=5)
+    g = facet_grasps(obj, 4, 200, 0.6, 1.0, seed=5)
+    center = obj.center + np.array([0.004, -0.003, 0.002])
+    g = Grasp(g.points, g.normals, 0.6, 1.0, torque_scale=obj.torque_scale, center=center)
     exact = evaluate(g, cone="tight", early_rejection=True)
-    quality, verdict = screening_scores(g.points, g.normals, obj.center, obj.torque_scale, 0.6, 4.0, cone="tight")
+    quality, verdict = screening_scores(g.points, g.normals, center, obj.torque_scale, 0.6, 1.0, cone="tight")
     np.testing.assert_array_equal(verdict, exact.force_closure)
     np.testing.assert_allclose(quality, exact.quality, rtol=1e-12, atol=1e-12)
     assert 0 < verdict.sum() < len(verdict)

@@ -206,3 +206,30 @@ def test_lp_paths_take_grasps_too_large_for_a_hull():
     lp = evaluate(g, "polyhedral", sides=10, test="lp")
     np.testing.assert_array_equal(lp.force_closure, [True, False])
     assert lp.quality[0] > 0.0 >= lp.quality[1]
+
+
+def test_the_lp_verdict_with_minimum_forces_is_the_minkowski_sums():
+    """With min_force > 0 a contact's set excludes the origin, and the L-infinity GWS (Minkowski sum)
+    and the L1 one (hull of the union) no longer share their force-closure verdicts: on these grasps
+    the L-infinity LP verdict is the hull's (qhull over all 12^3 sums) and differs from the L1 one."""
+    g = random_grasps(60, 3, seed=3)
+    g = Grasp(g.points, g.normals, g.friction, 5.0, 2.5, torque_scale=g.torque_scale)[np.array([9, 11, 54, 55])]
+    verdict = polyhedral_force_closure(g)
+    np.testing.assert_array_equal(verdict, evaluate(g, "polyhedral").force_closure)
+    np.testing.assert_array_equal(verdict, [True, True, False, False])
+    np.testing.assert_array_equal(polyhedral_force_closure(g, norm="l1"), [True, True, True, True])
+
+
+def test_polytope_distance_closed_forms(monkeypatch):
+    """Distance from the origin to the square [-1, 1]^2 moved by (3, 0): 2 (one group); to the square
+    plus the unit diamond, moved by (3, 4) (an octagon whose nearest vertex is (2, 2)): 2 sqrt 2; None
+    when the solver gives no answer."""
+    from ellipgrasp.methods import _conic
+    from ellipgrasp.methods.polyhedral import polytope_distance
+
+    square = np.array([[1.0, 1], [1, -1], [-1, 1], [-1, -1]])
+    diamond = np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]])
+    assert polytope_distance([square + [3.0, 0.0]]) == pytest.approx(2.0, rel=1e-7)
+    assert polytope_distance([square + [3.0, 0.0], diamond + [0.0, 4.0]]) == pytest.approx(2 * np.sqrt(2), rel=1e-7)
+    monkeypatch.setattr(_conic, "clarabel_solve", lambda P, q, A, b, cones: ("max iterations", np.zeros(len(q))))
+    assert polytope_distance([square + [3.0, 0.0]]) is None
