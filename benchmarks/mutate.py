@@ -11,13 +11,14 @@ the numpy reference by tests/test_kernels.py and benchmarks/verify_kernels.py in
 
 Usage: python benchmarks/mutate.py [--minutes N] [--fresh] [--survivors] [--report-only] [PATTERN ...]
   PATTERN: mutant names to run, fnmatch style (default every mutant), e.g. "ellipgrasp.wrench.*";
-  --survivors: run the survivors so far again (after adding tests).
+  --survivors: run the survivors so far again (after adding tests), those the patterns match if given.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import fnmatch
 import json
 import os
 import shutil
@@ -183,16 +184,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--minutes", type=float, default=None, help="stop mutmut after this long (results kept)")
     parser.add_argument("--fresh", action="store_true", help="forget earlier results and start over")
     parser.add_argument("--survivors", action="store_true",
-                        help="run again only the mutants that survived so far (after new tests)")
+                        help="run again only the mutants that survived so far (those the patterns match, if "
+                             "given), after new tests")
     parser.add_argument("--report-only", action="store_true", help="print the report of the results so far")
     args = parser.parse_args(argv)
     if not args.report_only:
         patterns = list(args.patterns)
         if args.survivors:
-            patterns += [name for statuses in results().values() for name, status in statuses.items()
-                         if status in ("survived", "no tests", "suspicious")]
-        prepare(args.fresh)
-        run(patterns, args.minutes)
+            patterns = [name for statuses in results().values() for name, status in statuses.items()
+                        if status in ("survived", "no tests", "suspicious")
+                        and (not args.patterns or any(fnmatch.fnmatchcase(name, p) for p in args.patterns))]
+        if args.survivors and not patterns:  # an empty list would run every mutant
+            print("mutate: no survivors to run again", file=sys.stderr)
+        else:
+            prepare(args.fresh)
+            run(patterns, args.minutes)
     text = report(results())
     (WORK / "report.md").write_text(text)
     print(text)

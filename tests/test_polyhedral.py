@@ -200,7 +200,7 @@ def test_lp_paths_take_grasps_too_large_for_a_hull():
     test refuses, naming the limit, while the LP verdict and the LP distance (no hull) answer, and
     agree with the geometry."""
     g = _six_contacts_on_a_sphere()
-    with pytest.raises(ValueError, match="1,771,561 hull points per grasp"):
+    with pytest.raises(ValueError, match=r"1,771,561 hull points per grasp .* test='lp' \(no hull\)"):
         evaluate(g, "polyhedral", sides=10)
     np.testing.assert_array_equal(polyhedral_force_closure(g, sides=10), [True, False])
     lp = evaluate(g, "polyhedral", sides=10, test="lp")

@@ -59,7 +59,8 @@ def checked_sides(grasp: Grasp, sides: Any, norm: str, hull: bool = True) -> int
     points = V**m if norm == "linf" else V * m
     if hull and points > MAX_HULL_POINTS:
         raise ValueError(f"sides: {m} contacts with {V} pyramid vertices each give {points:,} hull points per grasp "
-                         f"(norm {norm!r}); at most {MAX_HULL_POINTS:,}: use fewer sides or contacts, or norm='l1'.")
+                         f"(norm {norm!r}); at most {MAX_HULL_POINTS:,}: use fewer sides or contacts, norm='l1', or the "
+                         f"polyhedral method's test='lp' (no hull).")
     return sides
 
 
