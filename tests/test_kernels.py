@@ -346,8 +346,9 @@ def test_reference_share_counts_since_a_snapshot(monkeypatch):
 
 def test_screening_scores_of_a_model_without_kernels_come_from_the_reference():
     """The "tight" cone model has no compiled terms: its screening scores are evaluate's (early
-    rejection) values, verdict for verdict and d_min to rounding (a reference point off the origin,
-    and a max force of 1, below which no min force is allowed for this model: the scores have none)."""
+    rejection) values, verdict for verdict and d_min to rounding, with a reference point off the
+    origin and max force 1 (the scores have no min force; this model takes one only up to 0.3768 of
+    the max force)."""
     from ellipgrasp.methods.compiled import KERNEL_MODELS, screening_scores
 
     assert "tight" not in KERNEL_MODELS
