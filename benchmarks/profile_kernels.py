@@ -42,16 +42,20 @@ MODES = (("verdict", _kernels.VERDICT, -np.inf), ("+ d1", _kernels.SUMMARY, np.i
          ("+ d_min", _kernels.SUMMARY, -np.inf), ("every value", _kernels.FULL, -np.inf))
 
 
-def per_grasp_us(grasps, mode: int, floor: float, repeats: int = 3) -> float:
-    """Median microseconds per grasp of one kernel mode over ``grasps``, on the calling thread."""
-    if grasps.size == 0:
-        return float("nan")
+def kernel_call(grasps, mode: int, floor: float = -np.inf):
+    """A call of the paper model's kernel in ``mode`` on ``grasps`` (wrench space), inputs prepared once."""
     cone = resolve_cone("paper")
     combos = combinations(grasps.contact_count, cone.count)
     inputs = kernel_inputs(grasps, cone, "wrench")
     extra = {"floor": floor} if mode == _kernels.SUMMARY else {}
-    seconds = median_seconds(lambda: _kernels.run(combos, mode, **inputs, **extra), repeats=repeats, warmup=1)
-    return 1e6 * seconds / grasps.size
+    return lambda: _kernels.run(combos, mode, **inputs, **extra)
+
+
+def per_grasp_us(grasps, mode: int, floor: float, repeats: int = 3) -> float:
+    """Median microseconds per grasp of one kernel mode over ``grasps``, on the calling thread."""
+    if grasps.size == 0:
+        return float("nan")
+    return 1e6 * median_seconds(kernel_call(grasps, mode, floor), repeats=repeats, warmup=1) / grasps.size
 
 
 def profile_workload(obj, sampler: str, count: int, seed: int) -> list:
@@ -72,11 +76,8 @@ def profile_workload(obj, sampler: str, count: int, seed: int) -> list:
 def one_grasp_split(obj, seed: int) -> str:
     """One 4-contact grasp through evaluate, and the every-value kernel alone on the same grasp."""
     grasp = sample(obj, "antipodal", 4, 1, seed)[0]
-    cone = resolve_cone("paper")
-    combos = combinations(4, cone.count)
-    inputs = kernel_inputs(grasp, cone, "wrench")
     total = median_seconds(lambda: evaluate(grasp), repeats=2001, warmup=50)
-    kernel = median_seconds(lambda: _kernels.run(combos, _kernels.FULL, **inputs), repeats=2001, warmup=50)
+    kernel = median_seconds(kernel_call(grasp, _kernels.FULL), repeats=2001, warmup=50)
     return (f"one grasp ({obj.name}, antipodal, 4 contacts), every value: evaluate {1e6 * total:.1f} us, "
             f"of which the kernel call {1e6 * kernel:.1f} us and the Python around it {1e6 * (total - kernel):.1f} us")
 
@@ -95,7 +96,6 @@ def main() -> None:
     print(text_table(["object", "grasps", "FC"] + [f"{name} us (FC / rejected)" for name, _, _ in MODES]
                      + ["d_min /s on 2", "verdict /s on 2", "every value /s on 2"], rows))
     print(one_grasp_split(workload_object(), args.seed))
-    driver.THREADS = threads
 
 
 if __name__ == "__main__":
