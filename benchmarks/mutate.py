@@ -49,6 +49,11 @@ EXPLAINED = ROOT / "benchmarks" / "mutation_survivors.txt"
 #: Kinds of explanation that say no input tells the mutant apart (left out of the score).
 EQUIVALENT_KINDS = ("equivalent", "restated default", "import time")
 
+#: A mutant is stopped (and counted as killed: "timeout") after its tests' CPU time in the clean run,
+#: plus a second, times twice this. mutmut's default, 15, lets a mutant that loops (a range's step
+#: dropped) hold a worker for over an hour where the tests of a function take minutes.
+TIMEOUT_MULTIPLIER = 3.0
+
 #: What the tests read besides the sources and tests.
 ALSO_COPY = ["README.md", "CONTRIBUTING.md", "docs", "examples", "benchmarks"]
 
@@ -66,7 +71,8 @@ def _config() -> str:
             f"only_mutate = {listed(MUTATE)}\n"
             f"also_copy = {listed(ALSO_COPY)}\n"
             f"pytest_add_cli_args_test_selection = {listed(TESTS)}\n"
-            'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q", "-x"]\n')
+            'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q", "-x"]\n'
+            f"timeout_multiplier = {TIMEOUT_MULTIPLIER}\n")
 
 
 def prepare(fresh: bool) -> None:
@@ -178,6 +184,21 @@ def report(table: dict[str, dict[str, str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _selection(patterns: list[str], survivors: bool) -> list[str]:
+    """The names to give mutmut. mutmut reruns every mutant a pattern names, results or not: so the
+    patterns become the names of the mutants they match that have no result yet (the survivors so far
+    with ``survivors``). Patterns that match no recorded mutant (a first run) go to mutmut as they are;
+    mutants of functions edited since the last run are named at the run after their generation."""
+    if not patterns and not survivors:
+        return []  # mutmut itself runs only the mutants without a result
+    wanted = ("survived", "no tests", "suspicious") if survivors else ("not run",)
+    matched = {name: status for statuses in results().values() for name, status in statuses.items()
+               if not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)}
+    if not matched and not survivors:
+        return list(patterns)
+    return [name for name, status in matched.items() if status in wanted]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("patterns", nargs="*", help="mutant names to run (fnmatch), default all")
@@ -189,13 +210,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report-only", action="store_true", help="print the report of the results so far")
     args = parser.parse_args(argv)
     if not args.report_only:
-        patterns = list(args.patterns)
-        if args.survivors:
-            patterns = [name for statuses in results().values() for name, status in statuses.items()
-                        if status in ("survived", "no tests", "suspicious")
-                        and (not args.patterns or any(fnmatch.fnmatchcase(name, p) for p in args.patterns))]
-        if args.survivors and not patterns:  # an empty list would run every mutant
-            print("mutate: no survivors to run again", file=sys.stderr)
+        patterns = _selection(args.patterns, args.survivors)
+        if (args.survivors or args.patterns) and not patterns:  # an empty list would run every mutant
+            print("mutate: no " + ("survivors" if args.survivors else "mutants without a result") + " to run",
+                  file=sys.stderr)
         else:
             prepare(args.fresh)
             run(patterns, args.minutes)

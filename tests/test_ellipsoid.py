@@ -352,3 +352,15 @@ def test_exact_distance_of_a_symmetric_grasp_is_rotation_invariant_and_matches_b
     best = min(minimize(gap, rng.normal(size=6), jac=True, method="BFGS", options={"gtol": 1e-12}).fun
                for _ in range(20))
     assert values[-1] == pytest.approx(best, rel=1e-6)
+
+
+def test_force_space_ellipsoids_are_the_force_rows_of_the_wrench_ones():
+    """Each contact's grasp map is [I; gamma [p]x]: in force space (the map I) every GWS ellipsoid is
+    the force block of its wrench-space one: the first three centre entries, the top-left 3x3 shape."""
+    g = random_grasps(3, 3, seed=11)
+    wrench_c, wrench_S, combos = gws_ellipsoids(g, space="wrench")
+    force_c, force_S, force_combos = gws_ellipsoids(g, space="force")
+    assert force_c.shape == (3, len(combos), 3) and force_S.shape == (3, len(combos), 3, 3)
+    np.testing.assert_array_equal(force_combos, combos)
+    np.testing.assert_allclose(force_c, wrench_c[..., :3], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(force_S, wrench_S[..., :3, :3], rtol=1e-12, atol=1e-15)

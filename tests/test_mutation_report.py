@@ -33,3 +33,24 @@ def test_report_counts_explained_survivors_and_the_score(tmp_path, monkeypatch):
     listed = [line for line in text.splitlines() if line.startswith("- ")]
     assert listed == ["- pkg.mod.x_g: 1 survived (5)"]
     assert mutate.explained()["pkg.mod.x_g__mutmut_9"] == ("not worth a test", "a budget")
+
+
+def test_patterns_name_only_the_mutants_without_a_result(monkeypatch):
+    """mutmut reruns every mutant a pattern names: the script passes the matching mutants that have
+    no result (or the matching survivors with --survivors), a pattern unknown to the records as it is,
+    and nothing at all for a plain run (mutmut then skips every mutant with a result itself)."""
+    mutate = _mutate_module()
+    table = {"pkg.a": {"pkg.a.x_f__mutmut_1": "killed", "pkg.a.x_f__mutmut_2": "not run",
+                       "pkg.a.x_f__mutmut_3": "survived", "pkg.a.x_g__mutmut_1": "not run"},
+             "pkg.b": {"pkg.b.x_h__mutmut_1": "not run", "pkg.b.x_h__mutmut_2": "no tests"}}
+    monkeypatch.setattr(mutate, "results", lambda: table)
+    assert mutate._selection(["pkg.a.x_f*"], False) == ["pkg.a.x_f__mutmut_2"]
+    assert sorted(mutate._selection(["pkg.a.*", "pkg.b.*"], False)) == [
+        "pkg.a.x_f__mutmut_2", "pkg.a.x_g__mutmut_1", "pkg.b.x_h__mutmut_1"]
+    assert mutate._selection(["pkg.a.x_f*"], True) == ["pkg.a.x_f__mutmut_3"]
+    assert sorted(mutate._selection([], True)) == ["pkg.a.x_f__mutmut_3", "pkg.b.x_h__mutmut_2"]
+    assert mutate._selection(["pkg.c.*"], False) == ["pkg.c.*"]
+    assert mutate._selection(["pkg.c.*"], True) == []
+    assert mutate._selection([], False) == []
+    table["pkg.a"]["pkg.a.x_f__mutmut_2"] = "killed"
+    assert mutate._selection(["pkg.a.x_f*"], False) == []

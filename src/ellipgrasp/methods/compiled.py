@@ -164,7 +164,8 @@ def screening_scores(points: np.ndarray, normals: np.ndarray, center: np.ndarray
     B, m = points.shape[:2]
     if cone.name not in KERNEL_MODELS:  # the kernels take this model's terms from the reference
         grasp = Grasp(points, normals, friction, max_force, 0.0, torque_scale, center)
-        out = summarise(reference_arrays(grasp, cone, "wrench", "exact", combinations(m, cone.count)), m, True)
+        out = summarise(reference_arrays(grasp, cone, "wrench", "exact", combinations(m, cone.count), "uniform"),
+                        m, True)
         return np.asarray(out["d_min"], dtype=np.float64), np.asarray(out["force_closure"])
 
     def frozen(array):

@@ -65,8 +65,8 @@ def ellipsoid_force_closure(grasp: Grasp, cone="paper", space: Space = "wrench",
         verdict = res[0] == 1.0
         if flagged:
             redo = np.flatnonzero(res[2] == 1.0)
-            verdict[redo] = summarise(reference_arrays(flat_grasp[redo], cone, space, "exact", combos), m,
-                                       True)["force_closure"]
+            verdict[redo] = summarise(reference_arrays(flat_grasp[redo], cone, space, "exact", combos, "uniform"),
+                                       m, True)["force_closure"]
         return verdict.reshape(grasp.batch_shape)
     centers, shapes = contact_terms(flat_grasp, cone, space)  # (B, m, k, D), (B, m, k, D, D)
     alive = np.arange(flat_grasp.size)

@@ -13,7 +13,7 @@ from ellipgrasp.methods.gws import CHUNK_ENTRIES, contact_terms, weighted_ellips
 
 
 def reference_arrays(flat_grasp: Grasp, cone: EllipsoidCone, space: Space, confocal: Confocal, combos: np.ndarray,
-                      weights: Weights = "uniform") -> dict:
+                      weights: Weights) -> dict:
     """Per-combination e, d1, d2, distance (B, J) and flat (B, J) by eigen-decomposition (numpy).
 
     weights ``"optimal"``: each combination's ellipsoid is the optimal-weight outer ellipsoid of its
