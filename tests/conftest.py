@@ -1,7 +1,10 @@
 """Hypothesis profiles, the outcome counts of the laws and the rng fixture (shared grasps: ellipgrasp.testing)."""
 
 import collections
+import functools
+import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +29,30 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.write_line(f"{count:8d}  {law:24s} {method:11s} {outcome}")
     examples = sum(count for (_, _, outcome), count in OUTCOMES.items() if not outcome.startswith("grasps:"))
     terminalreporter.write_line(f"{examples:8d}  examples in all (the 'grasps:' lines count the grasps in them)")
+
+
+@functools.cache
+def _mutmut_durations() -> dict:
+    """Test node id -> seconds in mutmut's clean run (its stats file, in the folder the tests run in)."""
+    stats = Path("mutmut-stats.json")
+    return json.loads(stats.read_text()).get("duration_by_test", {}) if stats.is_file() else {}
+
+
+def pytest_collection_modifyitems(items):
+    """Under mutmut, with a mutant switched on: the quickest tests first (mutmut runs with -x, so a
+    killed mutant costs the time up to its first failing test, and mutmut passes the tests in no
+    particular order), file by file so that module fixtures are made once."""
+    if "__mutmut_" not in os.environ.get("MUTANT_UNDER_TEST", "") or not (durations := _mutmut_durations()):
+        return
+    files: dict = collections.defaultdict(list)
+    for item in items:
+        files[item.nodeid.split("::")[0]].append(item)
+
+    def cost(item):
+        return durations.get(item.nodeid, float("inf"))
+
+    groups = sorted(files.values(), key=lambda group: min(map(cost, group)))
+    items[:] = [item for group in groups for item in sorted(group, key=cost)]
 
 
 @pytest.fixture
