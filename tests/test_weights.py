@@ -224,3 +224,18 @@ def test_a_singular_system_in_a_batch_leaves_the_others_solved():
     np.testing.assert_array_equal(x[0], [1.0, 2.0, 3.0])
     assert np.all(np.isnan(x[1]))
     np.testing.assert_array_equal(x[2], [2.0, -1.0, 3.0])
+
+
+@pytest.mark.parametrize("solver", [optimal_weights, compiled_weights], ids=["numpy", "compiled"])
+@pytest.mark.parametrize("scale", [1e-5, 1e5, 1e8])
+def test_phi_scales_with_the_square_of_the_centre_and_the_weights_do_not_move(solver, scale):
+    """phi(beta) = c^T (sum M_i / beta_i)^-1 c is quadratic in c, so the maximiser does not depend on
+    c's length: centres 1e-5, 1e5 or 1e8 times as long give phi times scale^2 and the same weights
+    (the iteration's tests are relative to phi; the Newton system was once scaled for phi near 1,
+    and at 1e8 the compiled phi was 4 times too large)."""
+    M, c = _sums(30, 4, seed=73)
+    beta, phi, _ = optimal_weights(M, c)
+    scaled_beta, scaled_phi, _ = solver(M, scale * c)
+    np.testing.assert_allclose(scaled_phi, scale**2 * phi, rtol=1e-11)
+    free = beta > 1e-3  # along weights in which phi is flat, beta agrees to about 1e-8 only
+    np.testing.assert_allclose(scaled_beta[free], beta[free], rtol=1e-6)

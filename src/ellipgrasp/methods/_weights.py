@@ -158,18 +158,22 @@ def derivatives(M: np.ndarray, beta: np.ndarray, x: np.ndarray, S: np.ndarray):
 
 def face_solution(g: np.ndarray, H: np.ndarray, held: np.ndarray):
     """The stationary point d (B, m) of g.d + d^T H d / 2 with sum d = 0 and d_i = 0 where ``held``,
-    and its multiplier lambda (B,): [[H, 1], [1^T, 0]] [d, lambda] = [-g, 0] over the free weights
-    (NaN where that system is singular)."""
+    and its multiplier lambda (B,): [[H, s 1], [s 1^T, 0]] [d, lambda / s] = [-g, 0] over the free
+    weights (NaN where that system is singular). s, H's largest entry, keeps the system as well
+    conditioned as H whatever phi's scale (H grows like phi: with 1 for s, centres 1e5 times as long
+    cost the direction half its digits)."""
     B, m = g.shape
     free = ~held
+    s = np.max(np.abs(H), axis=(1, 2))
+    s = np.where(s > 0.0, s, 1.0)[:, None]  # (B, 1)
     K = np.zeros((B, m + 1, m + 1))
     K[:, :m, :m] = np.where(free[:, :, None] & free[:, None, :], H, 0.0)
     diagonal = np.arange(m)
-    K[:, diagonal, diagonal] = np.where(free, K[:, diagonal, diagonal], 1.0)
-    K[:, :m, m], K[:, m, :m] = free, free
+    K[:, diagonal, diagonal] = np.where(free, K[:, diagonal, diagonal], s)
+    K[:, :m, m], K[:, m, :m] = free * s, free * s
     rhs = np.concatenate([np.where(free, -g, 0.0), np.zeros((B, 1))], axis=1)
     sol = _solve_each(K, rhs)  # np.linalg sets its own floating-point error state
-    return sol[:, :m], sol[:, m]
+    return sol[:, :m], sol[:, m] * s[:, 0]
 
 
 def qp_direction(g: np.ndarray, H: np.ndarray, at: np.ndarray) -> np.ndarray:

@@ -100,21 +100,27 @@ def derivatives(Mi, t, beta, w):
 
 @njit(cache=True, error_model="numpy")
 def face_solution(w, m):
-    """The reference's ``face_solution`` with the held weights w.held: d into w.new; returns
-    (lambda, ok)."""
+    """The reference's ``face_solution`` with the held weights w.held (the constraint's entries
+    scaled by H's largest entry, as there): d into w.new; returns (lambda, ok)."""
     K = w.K
+    scale = 0.0
+    for i in range(m):
+        for j in range(m):
+            scale = max(scale, abs(w.H[i, j]))
+    if not scale > 0.0:  # zero or NaN
+        scale = 1.0
     for i in range(m + 1):
         for j in range(m + 2):
             K[i, j] = 0.0
     for i in range(m):
         if w.held[i]:
-            K[i, i] = 1.0
+            K[i, i] = scale
             continue
         for j in range(m):
             if not w.held[j]:
                 K[i, j] = w.H[i, j]
-        K[i, m] = 1.0
-        K[m, i] = 1.0
+        K[i, m] = scale
+        K[m, i] = scale
         K[i, m + 1] = -w.g[i]
     if not _solve_kkt(K, m + 1):
         return 0.0, False
@@ -122,7 +128,7 @@ def face_solution(w, m):
         w.new[i] = K[i, m + 1]
         if not np.isfinite(w.new[i]):
             return 0.0, False
-    return K[m, m + 1], True
+    return K[m, m + 1] * scale, True
 
 
 @njit(cache=True, error_model="numpy")
