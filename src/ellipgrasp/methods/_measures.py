@@ -66,14 +66,16 @@ def confocal_gap(mu: np.ndarray, g: np.ndarray, target: np.ndarray) -> np.ndarra
     x_lo = bottom / target
     x_hi = total / target
 
-    def psi(x):  # 1/f - 1/target, increasing in x
-        x = x[..., None]
+    def psi(y):  # 1/f - 1/target at x = y * unit, increasing in y
+        x = (y * unit)[..., None]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             terms = np.where(g2 > 0.0, g2 / (gap + x), 0.0)
             f = np.sum(terms, axis=-1)
-            # psi' = sum_k g2_k / (gap_k + x)^2 / f^2 = sum_k (term_k / f)^2 / g2_k: no overflow near the pole
+            # d psi / dy = unit sum_k g2_k / (gap_k + x)^2 / f^2 = sum_k (term_k / f) (unit / (gap_k + x)) / f:
+            # no squares of the terms, and in the bracket's units (a slope in x, about 1 / g2_0, is past
+            # the float range when g_0 is near 1e-155, and a slope that overflowed stopped Newton early)
             share = terms / f[..., None]
-            slope = np.sum(np.where(g2 > 0.0, share * share / np.where(g2 > 0.0, g2, 1.0), 0.0), axis=-1)
+            slope = np.sum(np.where(g2 > 0.0, share * (unit[..., None] / (gap + x)), 0.0), axis=-1) / f
             return 1.0 / f - 1.0 / target, slope
 
     # The root exists on this branch unless f(0+) (finite only when bottom == 0) is below target.
@@ -88,7 +90,9 @@ def confocal_gap(mu: np.ndarray, g: np.ndarray, target: np.ndarray) -> np.ndarra
     x_hi = np.minimum(x_hi, np.maximum(x_near, x_lo))
     x_lo = np.where(missing, 0.0, x_lo)
     x_hi = np.where(missing | (x_hi <= x_lo), np.maximum(x_lo, x_hi), x_hi)
-    x = solve_increasing(psi, x_lo, np.where(x_hi > x_lo, x_hi, x_lo + 1.0))
+    upper = np.where(x_hi > x_lo, x_hi, x_lo + 1.0)
+    unit = np.where(upper > 0.0, upper, 1.0)  # x is solved for as y = x / unit in (x_lo / unit, 1]
+    x = unit * solve_increasing(psi, x_lo / unit, upper / unit)
     return np.where(missing, 0.0, np.where(x_hi > x_lo, x, x_lo))
 
 

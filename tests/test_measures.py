@@ -1,0 +1,81 @@
+"""The numpy measures every kernel is held to (methods._measures), against scalar root finding by
+scipy's brentq on the defining equations, their scale laws, and batches of very different problems."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from ellipgrasp.methods._measures import confocal_gap
+
+
+def _gap_by_brentq(mu, g, target):
+    """x = mu_0 - s > 0 with sum_k g_k^2 / (mu_k - s) = target, bracketed in log x (the sum falls
+    from +inf at x = 0+ when g_0 != 0)."""
+    def f(log_x):
+        with np.errstate(over="ignore"):
+            return np.sum(g * g / (mu - mu[0] + np.exp(log_x))) - target
+
+    return float(np.exp(brentq(f, -700.0, 700.0, xtol=1e-15, rtol=1e-15)))
+
+
+def _problems(count, seed):
+    """(count, 6) ascending eigenvalues in [0.5, 5] and centres in the eigenbasis with |g_0| >= 0.1."""
+    rng = np.random.default_rng(seed)
+    mu = np.sort(rng.uniform(0.5, 5.0, size=(count, 6)), axis=1)
+    g = rng.normal(size=(count, 6))
+    g[:, 0] = np.where(np.abs(g[:, 0]) < 0.1, 0.1, g[:, 0])
+    return mu, g
+
+
+def test_confocal_gap_solves_its_equation():
+    mu, g = _problems(20, seed=1)
+    x = confocal_gap(mu, g, np.full(20, 4.0))
+    expected = [_gap_by_brentq(mu[b], g[b], 4.0) for b in range(20)]
+    np.testing.assert_allclose(x, expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_confocal_gap_scales_with_the_eigenvalues(scale):
+    """mu -> t mu and g -> sqrt(t) g leave the equation in s / t: the gap scales by t; also where the
+    two smallest eigenvalues are 1e-13 apart (relative), which counts as one bottom eigenvalue."""
+    mu, g = _problems(12, seed=2)
+    mu[:6, 1] = mu[:6, 0] * (1 + 1e-13)
+    x = confocal_gap(mu, g, np.full(12, 4.0))
+    scaled = confocal_gap(scale * mu, np.sqrt(scale) * g, np.full(12, 4.0))
+    np.testing.assert_allclose(scaled, scale * x, rtol=1e-12)
+
+
+def test_confocal_gap_of_a_batch_is_each_problem_alone():
+    """Problems a million times apart in one batch: each row's bracket is its own."""
+    mu, g = _problems(8, seed=3)
+    g[::2] *= 1e6
+    g[1::2] *= 1e-6
+    x = confocal_gap(mu, g, np.full(8, 4.0))
+    alone = [confocal_gap(mu[b:b + 1], g[b:b + 1], np.array([4.0]))[0] for b in range(8)]
+    np.testing.assert_allclose(x, alone, rtol=1e-13)
+    np.testing.assert_allclose(x, [_gap_by_brentq(mu[b], g[b], 4.0) for b in range(8)], rtol=1e-12)
+
+
+def test_confocal_gap_with_the_centre_at_the_origin_is_zero_without_warnings():
+    """g = 0: no root on the branch (the sum is 0 < target), the limit x = 0, and no floating-point
+    warning reaches the caller from the divisions by the zero sum."""
+    mu, _ = _problems(3, seed=4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        x = confocal_gap(mu, np.zeros_like(mu), np.full(3, 4.0))
+    np.testing.assert_array_equal(x, 0.0)
+
+
+def test_confocal_gap_of_a_rounding_level_component_along_the_shortest_axis():
+    """g_0 = 1e-155 (its square near the bottom of the float range): x = g_0^2 / (target - f0) with
+    f0 = sum_{k>0} g_k^2 / (mu_k - mu_0), to first order in x (about 1e-311 here, so exact to the
+    subnormal's digits), and no overflow warning from the terms g_k^2 / x on the way."""
+    mu = np.array([[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]])
+    g = np.array([[1e-155, 1.0, 1.0, 0.5, 0.2, 0.1]])
+    f0 = np.sum(g[0, 1:] ** 2 / (mu[0, 1:] - mu[0, 0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        x = confocal_gap(mu, g, np.array([4.0]))
+    np.testing.assert_allclose(x, 1e-310 / (4.0 - f0), rtol=1e-9)
