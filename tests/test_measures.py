@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ellipgrasp.methods._measures import confocal_gap
+from ellipgrasp.methods._measures import confocal_gap, measures
+from ellipgrasp.methods.gws import gws_ellipsoids
+from ellipgrasp.testing import random_grasps
 
 
 def _gap_by_brentq(mu, g, target):
@@ -79,3 +81,18 @@ def test_confocal_gap_of_a_rounding_level_component_along_the_shortest_axis():
         warnings.simplefilter("error")
         x = confocal_gap(mu, g, np.array([4.0]))
     np.testing.assert_allclose(x, 1e-310 / (4.0 - f0), rtol=1e-9)
+
+
+@pytest.mark.parametrize("scale", [1e-4, 1e4])
+def test_measures_scale_with_the_wrench_space(scale):
+    """Every wrench scaled by t (centres t c, shapes t^2 A^-1): e and the flat flags stay, d1, d2, the
+    exact distance and the rejection margin scale by t (the tangency test compares the line's
+    discriminant with its own b^2, so it holds at any scale)."""
+    centers, inverse_shapes, _ = gws_ellipsoids(random_grasps(6, 4, seed=5))
+    ref = measures(inverse_shapes, centers, 4, "exact")
+    out = measures(scale**2 * inverse_shapes, scale * centers, 4, "exact")
+    np.testing.assert_allclose(out[0], ref[0], rtol=1e-9)
+    for value, expected in zip(out[1:4], ref[1:4]):
+        np.testing.assert_allclose(value, scale * expected, rtol=1e-8, atol=1e-12 * scale)
+    np.testing.assert_array_equal(out[4], ref[4])
+    np.testing.assert_allclose(out[5], scale * ref[5], rtol=1e-8)
