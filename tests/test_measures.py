@@ -96,3 +96,36 @@ def test_measures_scale_with_the_wrench_space(scale):
         np.testing.assert_allclose(value, scale * expected, rtol=1e-8, atol=1e-12 * scale)
     np.testing.assert_array_equal(out[4], ref[4])
     np.testing.assert_allclose(out[5], scale * ref[5], rtol=1e-8)
+
+
+def test_the_paper_confocal_root_of_one_combination_is_its_root_in_a_batch():
+    """confocal="paper" (Eq. 31) applies in the 6-D wrench space whatever the number of combinations:
+    each combination alone gives the d2 it gets among all 16."""
+    centers, inverse_shapes, _ = gws_ellipsoids(random_grasps(4, 4, seed=6))
+    together = measures(inverse_shapes, centers, 4, "paper")[2]
+    exact = measures(inverse_shapes, centers, 4, "exact")[2]
+    assert np.max(np.abs(together - exact)) > 1e-6  # the approximation is not the exact root here
+    for j in (0, 7, 15):
+        alone = measures(inverse_shapes[:, j:j + 1], centers[:, j:j + 1], 4, "paper")[2]
+        np.testing.assert_allclose(alone[:, 0], together[:, j], rtol=1e-12)
+
+
+def test_a_flat_ellipsoid_reports_e_inside_its_span_and_infinity_off_it():
+    """A^-1 = Q diag(2, 1, 1, 1, 1, 0) Q^T spans five axes. A centre in the span has
+    e = c^T (A^-1)^+ c (here 0.5 x 0.3^2 < m: the origin is in the flat solid ellipsoid, signed
+    distance 0); one with 0.5 off the span has e = inf and the signed distance -0.5 (the origin's
+    distance to the span, the in-span part being inside). d1 and d2 are the signed distance, and
+    the grasp fails; no floating-point warning on the way."""
+    Q = np.linalg.qr(np.random.default_rng(7).normal(size=(6, 6)))[0]
+    A_inv = Q @ np.diag([2.0, 1.0, 1.0, 1.0, 1.0, 0.0]) @ Q.T
+    c_in = Q @ np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])
+    c_off = Q @ np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.5])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        e, d1, d2, signed, flat, _ = measures(np.stack([A_inv, A_inv])[:, None], np.stack([c_in, c_off])[:, None],
+                                              4, "exact")
+    assert flat.tolist() == [[True], [True]]
+    assert e[0, 0] == pytest.approx(0.09 / 2.0, rel=1e-9) and e[1, 0] == np.inf
+    np.testing.assert_allclose(signed[:, 0], [0.0, -0.5], atol=1e-9)
+    np.testing.assert_array_equal(d1, signed)
+    np.testing.assert_array_equal(d2, signed)
