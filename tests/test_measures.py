@@ -129,3 +129,31 @@ def test_a_flat_ellipsoid_reports_e_inside_its_span_and_infinity_off_it():
     np.testing.assert_allclose(signed[:, 0], [0.0, -0.5], atol=1e-9)
     np.testing.assert_array_equal(d1, signed)
     np.testing.assert_array_equal(d2, signed)
+
+
+def _exit_along(A_inv, c, n, m):
+    """d > 0 with (d n - c)^T A (d n - c) = m for a unit n, from an origin inside (closed form): the
+    distance to the boundary along n."""
+    A = np.linalg.inv(A_inv)
+    a, b, e = n @ A @ n, n @ A @ c, c @ A @ c
+    assert e < m
+    return (b + np.sqrt(b * b - a * (e - m))) / a
+
+
+def test_d2_of_a_centre_off_the_shortest_axis_runs_along_that_axis():
+    """A^-1 = diag(1, ..., 6) and c orthogonal to its first axis, close in (the confocal sum
+    0.04 / 1 stays below m, so Eq. 30 has no root on its branch): d2 is measured along the first
+    axis, the limit of the confocal normal, and no 0 / 0 warning reaches the caller; with a component
+    0.5 along that axis and exactly 1 along the second, d2 runs along the confocal normal
+    -(A^-1 - s I)^-1 c, s from brentq (both origins inside: d2 > 0 is the way out)."""
+    A_inv = np.diag([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    off = np.array([0.0, 0.2, 0.0, 0.0, 0.0, 0.0])
+    on = np.array([0.5, 1.0, 0.0, 0.0, 0.0, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        d2 = measures(np.stack([A_inv, A_inv])[:, None], np.stack([off, on])[:, None], 4, "exact")[2][:, 0]
+    assert d2[0] == pytest.approx(_exit_along(A_inv, off, np.eye(6)[0], 4), rel=1e-12)  # either way along it
+    mu = np.diag(A_inv)
+    s = mu[0] - _gap_by_brentq(mu, on, 4.0)
+    normal = on / (mu - s)  # the confocal ellipsoid's normal at the origin points to -normal outwards
+    assert d2[1] == pytest.approx(_exit_along(A_inv, on, -normal / np.linalg.norm(normal), 4), rel=1e-10)
