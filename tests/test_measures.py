@@ -157,3 +157,28 @@ def test_d2_of_a_centre_off_the_shortest_axis_runs_along_that_axis():
     s = mu[0] - _gap_by_brentq(mu, on, 4.0)
     normal = on / (mu - s)  # the confocal ellipsoid's normal at the origin points to -normal outwards
     assert d2[1] == pytest.approx(_exit_along(A_inv, on, -normal / np.linalg.norm(normal), 4), rel=1e-10)
+
+
+def test_paper_d2_with_exact_zero_and_unit_components():
+    """confocal="paper" on A^-1 = diag(1, ..., 6) and c = (0.5, 1, 0, 0.3, 0, 0), whose eigenbasis
+    components include exact zeros and an exact 1: Eq. 31 shifts the three smallest eigenvalues only,
+    sum_{k<3} g_k^2 / (mu_k - s) = m - sum_{k>=3} g_k^2 / mu_k (s by brentq), and d2 runs along
+    -(g_k / (mu_k - s) for k < 3, g_k / mu_k after)."""
+    mu = np.arange(1.0, 7.0)
+    c = np.array([0.5, 1.0, 0.0, 0.3, 0.0, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        d2 = measures(np.diag(mu)[None, None], c[None, None], 4, "paper")[2][0, 0]
+    keep = 4.0 - np.sum(c[3:] ** 2 / mu[3:])
+    s = mu[0] - _gap_by_brentq(mu[:3], c[:3], keep)
+    normal = np.concatenate([c[:3] / (mu[:3] - s), c[3:] / mu[3:]])
+    assert d2 == pytest.approx(_exit_along(np.diag(mu), c, -normal / np.linalg.norm(normal), 4), rel=1e-10)
+
+
+def test_a_centre_at_the_origin_is_measured_along_the_shortest_axis():
+    """c = 0: every line through the centre; d1, d2 and the exact distance are the shortest
+    semi-axis sqrt(m mu_min) (A^-1's smallest eigenvalue mu_min)."""
+    Q = np.linalg.qr(np.random.default_rng(8).normal(size=(6, 6)))[0]
+    A_inv = Q @ np.diag([0.5, 1.0, 2.0, 3.0, 4.0, 5.0]) @ Q.T
+    _, d1, d2, signed, _, _ = measures(A_inv[None, None], np.zeros((1, 1, 6)), 4, "exact")
+    np.testing.assert_allclose([d1[0, 0], d2[0, 0], signed[0, 0]], np.sqrt(4 * 0.5), rtol=1e-12)
