@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ellipgrasp.methods._measures import confocal_gap, measures
+from ellipgrasp.methods._measures import confocal_gap, measures, signed_distance
 from ellipgrasp.methods.gws import gws_ellipsoids
 from ellipgrasp.testing import random_grasps
 
@@ -122,13 +122,14 @@ def test_a_flat_ellipsoid_reports_e_inside_its_span_and_infinity_off_it():
     c_off = Q @ np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.5])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        e, d1, d2, signed, flat, _ = measures(np.stack([A_inv, A_inv])[:, None], np.stack([c_in, c_off])[:, None],
-                                              4, "exact")
+        e, d1, d2, signed, flat, margin = measures(np.stack([A_inv, A_inv])[:, None],
+                                                   np.stack([c_in, c_off])[:, None], 4, "exact")
     assert flat.tolist() == [[True], [True]]
     assert e[0, 0] == pytest.approx(0.09 / 2.0, rel=1e-9) and e[1, 0] == np.inf
     np.testing.assert_allclose(signed[:, 0], [0.0, -0.5], atol=1e-9)
     np.testing.assert_array_equal(d1, signed)
     np.testing.assert_array_equal(d2, signed)
+    np.testing.assert_array_equal(margin, signed)  # a flat combination's rejection margin is its distance
 
 
 def _exit_along(A_inv, c, n, m):
@@ -177,8 +178,20 @@ def test_paper_d2_with_exact_zero_and_unit_components():
 
 def test_a_centre_at_the_origin_is_measured_along_the_shortest_axis():
     """c = 0: every line through the centre; d1, d2 and the exact distance are the shortest
-    semi-axis sqrt(m mu_min) (A^-1's smallest eigenvalue mu_min)."""
+    semi-axis sqrt(m mu_min) (A^-1's smallest eigenvalue mu_min), without a division warning."""
     Q = np.linalg.qr(np.random.default_rng(8).normal(size=(6, 6)))[0]
     A_inv = Q @ np.diag([0.5, 1.0, 2.0, 3.0, 4.0, 5.0]) @ Q.T
-    _, d1, d2, signed, _, _ = measures(A_inv[None, None], np.zeros((1, 1, 6)), 4, "exact")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, d1, d2, signed, _, margin = measures(A_inv[None, None], np.zeros((1, 1, 6)), 4, "exact")
     np.testing.assert_allclose([d1[0, 0], d2[0, 0], signed[0, 0]], np.sqrt(4 * 0.5), rtol=1e-12)
+    assert margin[0, 0] == np.inf  # -(e - m) / (2 |A c|) with e = 0 and A c = 0
+
+
+def test_signed_distance_of_a_batch_of_balls():
+    """Balls A^-1 = r^2 I at level 1 in a (2, 3) batch: the signed distance r - |c|, positive inside."""
+    rng = np.random.default_rng(9)
+    r = rng.uniform(0.5, 2.0, size=(2, 3))
+    c = rng.normal(size=(2, 3, 6))
+    A_inv = r[..., None, None] ** 2 * np.eye(6)
+    np.testing.assert_allclose(signed_distance(A_inv, c), r - np.linalg.norm(c, axis=-1), rtol=1e-12)

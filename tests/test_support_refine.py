@@ -5,7 +5,7 @@ import pytest
 
 from ellipgrasp import Grasp, evaluate
 from ellipgrasp.methods.exact import support_function
-from ellipgrasp.methods.support_refine import weakest_directions
+from ellipgrasp.methods.support_refine import refine_on_cones, weakest_directions
 from ellipgrasp.testing import random_grasps
 
 
@@ -84,3 +84,17 @@ def test_compiled_refinement_equals_the_reference(case):
     assert np.isfinite(slow.refined_quality).sum() > 5
     np.testing.assert_allclose(fast.refined_quality, slow.refined_quality, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(fast.refined_direction, slow.refined_direction, rtol=1e-7, atol=1e-9)
+
+
+def test_sampled_directions_join_a_poor_candidate_in_both_searches():
+    """From one poor candidate (the same wrench axis for every grasp), the 60 seeded sampled
+    directions change where the search starts: the compiled and numpy searches both take them
+    (equal values and directions), and the values differ from the candidate's own search."""
+    g = random_grasps(12, 4, seed=83)
+    poor = np.broadcast_to(np.eye(6)[0], (12, 1, 6))
+    alone = refine_on_cones(g, poor, samples=0, kernel="numpy")[0]
+    value, direction, _ = refine_on_cones(g, poor, kernel="numpy")
+    fast_value, fast_direction, _ = refine_on_cones(g, poor)
+    np.testing.assert_allclose(fast_value, value, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fast_direction, direction, rtol=1e-7, atol=1e-9)
+    assert np.max(np.abs(value - alone)) > 1e-3 * np.max(np.abs(value))
