@@ -36,6 +36,32 @@ def test_weakest_direction_minimises_the_ellipsoid_support_function():
         assert best <= _ellipsoid_support(A_inv, c, 4.0, U).min() + 1e-9
 
 
+def test_an_origin_on_the_boundary_gives_the_outward_normal_there():
+    """The origin on the boundary (the ball |w - c| <= 1 with |c| = 1, and diag(1, 4) with
+    c = (0.6, 1.6): e = 0.36 + 0.64 = 1): the support function is minimised (at 0) by the outward
+    normal at the origin, -A c normalised, not by an eigen-axis (the old fallback gave the first
+    axis, whose support value is 0.4 on the ball)."""
+    ball_c = np.array([0.6, 0.0, 0.8])
+    u = weakest_directions(np.eye(3), ball_c, 1.0)
+    np.testing.assert_allclose(u, -ball_c, atol=1e-12)
+    assert _ellipsoid_support(np.eye(3), ball_c, 1.0, u[None])[0] == pytest.approx(0.0, abs=1e-12)
+    A_inv, c = np.diag([1.0, 4.0]), np.array([0.6, 1.6])
+    normal = -np.linalg.solve(A_inv, c)
+    np.testing.assert_allclose(weakest_directions(A_inv, c, 1.0), normal / np.linalg.norm(normal), atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1e3])
+def test_weakest_directions_do_not_change_with_the_wrench_scale(scale):
+    """Scaling the wrench space by t (A^-1 -> t^2 A^-1, c -> t c) scales every support value by t:
+    the weakest directions stay (also for ellipsoids whose eigenvalues are all below 1)."""
+    rng = np.random.default_rng(4)
+    L = rng.normal(size=(5, 6, 6))
+    A_inv = L @ np.swapaxes(L, 1, 2) + 0.05 * np.eye(6)
+    c = rng.normal(size=(5, 6))
+    u = weakest_directions(A_inv, c, 4.0)
+    np.testing.assert_allclose(weakest_directions(scale**2 * A_inv, scale * c, 4.0), u, atol=1e-9)
+
+
 def test_flat_ellipsoid_gives_its_null_direction_against_the_centre():
     A_inv = np.diag([0.0, 1.0, 2.0])
     u = weakest_directions(A_inv, np.array([0.5, 0.1, 0.0]), 1.0)

@@ -45,8 +45,8 @@ def weakest_directions(A_inv: np.ndarray, c: np.ndarray, level: float) -> np.nda
 
     The ellipsoid is ``(w - c)^T A (w - c) <= level`` with ``A^-1 = A_inv``. u is the outward
     normal at the boundary point nearest the origin: that point's direction when the origin is
-    inside, the opposite one when it is outside. A flat ellipsoid (singular A_inv) gives its
-    null direction, signed so that ``u.c <= 0``.
+    inside, the opposite one when it is outside, ``-A c`` when it is on the boundary. A flat
+    ellipsoid (singular A_inv) gives its null direction, signed so that ``u.c <= 0``.
 
     Parameters
     ----------
@@ -62,7 +62,9 @@ def weakest_directions(A_inv: np.ndarray, c: np.ndarray, level: float) -> np.nda
     inside = np.sum(lam * g * g, axis=-1) < level
     p = nearest_point(np.where(mu[..., -1:] > 0.0, lam, 1.0), g, level)
     p = np.where(inside[..., None], p, -p)
-    # flat: the null direction (the lowest eigenvalue's), pointing against c
+    # the origin on the boundary (its nearest point, p = 0): the outward normal there, -A c
+    p = np.where(np.all(p == 0.0, axis=-1, keepdims=True), -lam * g, p)
+    # flat, or c = 0 at level 0: the null direction (the lowest eigenvalue's), pointing against c
     null = np.where(np.arange(mu.shape[-1]) == 0, 1.0, 0.0) * np.where(g[..., :1] > 0.0, -1.0, 1.0)
     p = np.where(flat[..., None], null, p)
     p = np.where(np.all(p == 0.0, axis=-1, keepdims=True), null, p)
