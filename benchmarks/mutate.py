@@ -9,9 +9,10 @@ over). Numba-compiled functions (decorated with ``@njit``) are not mutated: mutm
 functions alone, and a kernel mutant would need its own compilation (minutes); the kernels are held to
 the numpy reference by tests/test_kernels.py and benchmarks/verify_kernels.py instead.
 
-Usage: python benchmarks/mutate.py [--minutes N] [--fresh] [--survivors] [--report-only] [PATTERN ...]
+Usage: python benchmarks/mutate.py [--minutes N] [--fresh] [--survivors [--and-unrun]] [--report-only] [PATTERN ...]
   PATTERN: mutant names to run, fnmatch style (default every mutant), e.g. "ellipgrasp.wrench.*";
-  --survivors: run the survivors so far again (after adding tests), those the patterns match if given.
+  --survivors: run the survivors so far again (after adding tests), those the patterns match if given;
+  --and-unrun: with --survivors, the mutants without a result too.
 """
 
 from __future__ import annotations
@@ -184,14 +185,16 @@ def report(table: dict[str, dict[str, str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _selection(patterns: list[str], survivors: bool) -> list[str]:
+def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False) -> list[str]:
     """The names to give mutmut. mutmut reruns every mutant a pattern names, results or not: so the
     patterns become the names of the mutants they match that have no result yet (the survivors so far
-    with ``survivors``). Patterns that match no recorded mutant (a first run) go to mutmut as they are;
-    mutants of functions edited since the last run are named at the run after their generation."""
+    with ``survivors``, both with ``also_unrun`` too). Patterns that match no recorded mutant (a first
+    run) go to mutmut as they are; mutants of functions edited since the last run are named at the
+    run after their generation."""
     if not patterns and not survivors:
         return []  # mutmut itself runs only the mutants without a result
-    wanted = ("survived", "no tests", "suspicious") if survivors else ("not run",)
+    missed = ("survived", "no tests", "suspicious")
+    wanted = (missed + ("not run",) if also_unrun else missed) if survivors else ("not run",)
     matched = {name: status for statuses in results().values() for name, status in statuses.items()
                if not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)}
     if not matched and not survivors:
@@ -207,10 +210,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--survivors", action="store_true",
                         help="run again only the mutants that survived so far (those the patterns match, if "
                              "given), after new tests")
+    parser.add_argument("--and-unrun", action="store_true",
+                        help="with --survivors: also the mutants without a result (those the patterns match)")
     parser.add_argument("--report-only", action="store_true", help="print the report of the results so far")
     args = parser.parse_args(argv)
     if not args.report_only:
-        patterns = _selection(args.patterns, args.survivors)
+        patterns = _selection(args.patterns, args.survivors, args.and_unrun)
         if (args.survivors or args.patterns) and not patterns:  # an empty list would run every mutant
             print("mutate: no " + ("survivors" if args.survivors else "mutants without a result") + " to run",
                   file=sys.stderr)

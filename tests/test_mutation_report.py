@@ -49,6 +49,8 @@ def test_patterns_name_only_the_mutants_without_a_result(monkeypatch):
         "pkg.a.x_f__mutmut_2", "pkg.a.x_g__mutmut_1", "pkg.b.x_h__mutmut_1"]
     assert mutate._selection(["pkg.a.x_f*"], True) == ["pkg.a.x_f__mutmut_3"]
     assert sorted(mutate._selection([], True)) == ["pkg.a.x_f__mutmut_3", "pkg.b.x_h__mutmut_2"]
+    assert sorted(mutate._selection(["pkg.a.x_f*"], True, also_unrun=True)) == [
+        "pkg.a.x_f__mutmut_2", "pkg.a.x_f__mutmut_3"]
     assert mutate._selection(["pkg.c.*"], False) == ["pkg.c.*"]
     assert mutate._selection(["pkg.c.*"], True) == []
     assert mutate._selection([], False) == []
