@@ -40,3 +40,29 @@ def test_the_retry_settings_are_applied_in_turn(monkeypatch, settings, expected)
     outcome, x = _conic.clarabel_solve(*_lp([1.0, 2.0]))
     assert outcome == expected
     assert (x is None) == (expected == "undecided")
+
+
+@pytest.mark.parametrize("status, expected", [("AlmostSolved", "solved"), ("SolverStatus.AlmostSolved", "solved"),
+                                              ("AlmostPrimalInfeasible", "infeasible"),
+                                              ("NumericalError", "undecided")])
+def test_statuses_at_reduced_accuracy_count_as_answers(monkeypatch, status, expected):
+    """Clarabel's reduced-accuracy statuses (rare on these programs, so a stand-in solver reports
+    them) are answers: AlmostSolved a solution, AlmostPrimalInfeasible infeasibility, with or
+    without the enum's prefix; a numerical error on every retry leaves the program undecided."""
+    import clarabel
+
+    class Solution:
+        def __init__(self):
+            self.status, self.x = status, [1.0, 2.0]
+
+    class Solver:
+        def __init__(self, *args):
+            pass
+
+        def solve(self):
+            return Solution()
+
+    monkeypatch.setattr(clarabel, "DefaultSolver", Solver)
+    outcome, x = _conic.clarabel_solve(*_lp([1.0, 2.0]))
+    assert outcome == expected
+    assert (x is None) == (expected != "solved")
