@@ -11,7 +11,7 @@ the numpy reference by tests/test_kernels.py and benchmarks/verify_kernels.py in
 
 Usage: python benchmarks/mutate.py [--minutes N] [--fresh] [--survivors [--and-unrun]] [--report-only] [PATTERN ...]
   PATTERN: mutant names to run, fnmatch style (default every mutant), e.g. "ellipgrasp.wrench.*";
-  --survivors: run the survivors so far again (after adding tests), those the patterns match if given;
+  --survivors: run the unexplained survivors so far again (after adding tests), those the patterns match;
   --and-unrun: with --survivors, the mutants without a result too.
 """
 
@@ -188,7 +188,8 @@ def report(table: dict[str, dict[str, str]]) -> str:
 def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False) -> list[str]:
     """The names to give mutmut. mutmut reruns every mutant a pattern names, results or not: so the
     patterns become the names of the mutants they match that have no result yet (the survivors so far
-    with ``survivors``, both with ``also_unrun`` too). Patterns that match no recorded mutant (a first
+    that benchmarks/mutation_survivors.txt does not explain, with ``survivors``; both with
+    ``also_unrun``). Patterns that match no recorded mutant (a first
     run) go to mutmut as they are; mutants of functions edited since the last run are named at the
     run after their generation."""
     if not patterns and not survivors:
@@ -199,7 +200,8 @@ def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False) -
                if not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)}
     if not matched and not survivors:
         return list(patterns)
-    return [name for name, status in matched.items() if status in wanted]
+    known = explained()  # a survivor explained away runs every test that reaches it again: minutes each
+    return [name for name, status in matched.items() if status in wanted and not (status in missed and name in known)]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -208,8 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--minutes", type=float, default=None, help="stop mutmut after this long (results kept)")
     parser.add_argument("--fresh", action="store_true", help="forget earlier results and start over")
     parser.add_argument("--survivors", action="store_true",
-                        help="run again only the mutants that survived so far (those the patterns match, if "
-                             "given), after new tests")
+                        help="run again only the mutants that survived so far and are not explained (those "
+                             "the patterns match, if given), after new tests")
     parser.add_argument("--and-unrun", action="store_true",
                         help="with --survivors: also the mutants without a result (those the patterns match)")
     parser.add_argument("--report-only", action="store_true", help="print the report of the results so far")

@@ -35,7 +35,7 @@ def test_report_counts_explained_survivors_and_the_score(tmp_path, monkeypatch):
     assert mutate.explained()["pkg.mod.x_g__mutmut_9"] == ("not worth a test", "a budget")
 
 
-def test_patterns_name_only_the_mutants_without_a_result(monkeypatch):
+def test_patterns_name_only_the_mutants_without_a_result(monkeypatch, tmp_path):
     """mutmut reruns every mutant a pattern names: the script passes the matching mutants that have
     no result (or the matching survivors with --survivors), a pattern unknown to the records as it is,
     and nothing at all for a plain run (mutmut then skips every mutant with a result itself)."""
@@ -44,6 +44,7 @@ def test_patterns_name_only_the_mutants_without_a_result(monkeypatch):
                        "pkg.a.x_f__mutmut_3": "survived", "pkg.a.x_g__mutmut_1": "not run"},
              "pkg.b": {"pkg.b.x_h__mutmut_1": "not run", "pkg.b.x_h__mutmut_2": "no tests"}}
     monkeypatch.setattr(mutate, "results", lambda: table)
+    monkeypatch.setattr(mutate, "EXPLAINED", tmp_path / "none.txt")
     assert mutate._selection(["pkg.a.x_f*"], False) == ["pkg.a.x_f__mutmut_2"]
     assert sorted(mutate._selection(["pkg.a.*", "pkg.b.*"], False)) == [
         "pkg.a.x_f__mutmut_2", "pkg.a.x_g__mutmut_1", "pkg.b.x_h__mutmut_1"]
@@ -56,3 +57,7 @@ def test_patterns_name_only_the_mutants_without_a_result(monkeypatch):
     assert mutate._selection([], False) == []
     table["pkg.a"]["pkg.a.x_f__mutmut_2"] = "killed"
     assert mutate._selection(["pkg.a.x_f*"], False) == []
+    notes = tmp_path / "survivors.txt"
+    notes.write_text("pkg.a.x_f: 3 | equivalent | a rename\n", encoding="utf-8")
+    monkeypatch.setattr(mutate, "EXPLAINED", notes)
+    assert mutate._selection([], True) == ["pkg.b.x_h__mutmut_2"]  # an explained survivor is not rerun
