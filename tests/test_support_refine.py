@@ -48,6 +48,9 @@ def test_an_origin_on_the_boundary_gives_the_outward_normal_there():
     A_inv, c = np.diag([1.0, 4.0]), np.array([0.6, 1.6])
     normal = -np.linalg.solve(A_inv, c)
     np.testing.assert_allclose(weakest_directions(A_inv, c, 1.0), normal / np.linalg.norm(normal), atol=1e-12)
+    inner = np.array([0.3, 0.0, 0.4])  # in a batch beside an origin inside: each row its own answer
+    batch = weakest_directions(np.stack([np.eye(3), np.eye(3)]), np.stack([ball_c, inner]), 1.0)
+    np.testing.assert_allclose(batch, [-ball_c, -inner / 0.5], atol=1e-12)
 
 
 @pytest.mark.parametrize("scale", [1e-3, 1e3])
