@@ -395,6 +395,13 @@ def test_a_bad_object_is_listed_as_failed_and_the_rest_are_written(tmp_path, cap
     failed = [o for o in manifest["objects"] if o["status"] == "failed"]
     assert [o["object_id"] for o in failed] == ["objects/b/broken"] and "STL" in failed[0]["error"]
     assert ds.read(str(tmp_path / "set")).num_rows == 30
+    result = ds.summary(str(tmp_path / "set"))  # every object in the manifest's order, the failed one with its error
+    assert [(o["object_id"], o["status"], o.get("rows")) for o in result["objects"]] == [
+        (o["object_id"], o["status"], 10 if o["status"] == "ok" else None) for o in manifest["objects"]]
+    assert manifest["objects"][-1]["status"] == "ok"  # an object after the failed one is still summed up
+    assert [o["error"] for o in result["objects"] if o["status"] == "failed"] == [failed[0]["error"]]
+    assert result["failed"] == 1 and result["folder"] == str(tmp_path / "set")
+    assert result["options"] == manifest["options"] and result["options"]["per_object"] == 10
     assert main(["dataset", "summary", str(tmp_path / "set")]) == 0
     assert "failed: objects/b/broken" in capsys.readouterr().out
     assert main(["dataset", str(root / "b" / "broken.stl"), "--out", str(tmp_path / "none"), "--workers", "0",

@@ -155,6 +155,8 @@ def test_plan_cli_json_is_a_grasp_file(tmp_path, capsys):
     assert main(["evaluate", str(path), "--format", "json"]) == 0  # the result keys are ignored
     again = json.loads(capsys.readouterr().out)["grasps"]
     assert [g["quality"] for g in again] == pytest.approx([g["quality"] for g in out["grasps"]], rel=1e-9)
+    verdicts = [g["force_closure"] for g in out["grasps"]]  # closing grasps come first; with seed 0 both top ones close
+    assert verdicts == [g["force_closure"] for g in again] and all(verdicts)
 
 
 def test_plan_cli_table_and_bad_mesh(tmp_path, capsys):

@@ -41,6 +41,41 @@ def test_antipodal_pair_closed_forms():
     np.testing.assert_allclose(soft.extras["torsion_moments"][3], [-TORSION * FMAX, TORSION * FMAX], rtol=1e-5)
 
 
+@pytest.mark.parametrize("norm, share", [("linf", 2.0), ("l1", 1.0)])
+def test_antipodal_pair_closed_forms_at_high_friction_and_in_both_norms(norm, share):
+    """The same pair with friction 100, where the rays across the axis are 200 times the axis force
+    (the bound on them that the cone programs are given must not cut them short): across the axis
+    2 mu fmax with each finger's normal force up to fmax (L-infinity), mu fmax where the normal forces
+    share fmax (L1: the best mix of the two fingers' wrench sets puts half of fmax on each), the
+    torques across it R times that; the axis force fmax either way (one finger pushes alone)."""
+    mu = 100.0
+    pair = eg.Grasp(POINTS, NORMALS, mu, FMAX, torque_scale=GAMMA)
+    across = share * mu * FMAX
+    expected = [FMAX, across, across, 0.0, R * across * GAMMA, R * across * GAMMA]
+    got = eg.resistance(pair, np.concatenate([np.eye(6), -np.eye(6)]), "exact", norm=norm).resistance
+    np.testing.assert_allclose(got, expected + expected, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("norm, share", [("linf", 2.0), ("l1", 1.0)])
+def test_an_undecided_cone_program_falls_back_to_the_inscribed_pyramid(monkeypatch, norm, share):
+    """Where Clarabel leaves the ray's program undecided, the resistance is the 32-sided inscribed
+    pyramid's (an LP): a certified lower bound, between cos(pi / 32) times the closed form (the
+    pyramid holds the cone of friction mu cos(pi / 32)) and the closed form itself; the axis force,
+    which friction does not carry, exactly fmax. No contact forces come with it."""
+    from ellipgrasp.methods import socp_radius
+
+    monkeypatch.setattr(socp_radius, "_socp_radius", lambda *args, **kwargs: (None, None))
+    mu = 100.0
+    pair = eg.Grasp(POINTS, NORMALS, mu, FMAX, torque_scale=GAMMA)
+    across = share * mu * FMAX
+    closed = np.array([FMAX, across, across, R * across * GAMMA, R * across * GAMMA])
+    res = eg.resistance(pair, np.eye(6)[[0, 1, 2, 4, 5]], "exact", norm=norm)
+    got = res.resistance
+    assert got[0] == pytest.approx(FMAX, rel=1e-6)
+    assert np.all(got >= np.cos(np.pi / 32) * closed * (1 - 1e-6)) and np.all(got <= closed * (1 + 1e-6))
+    assert np.all(np.isnan(res.extras["contact_forces"]))
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_zero_in_every_direction_out_of_a_flat_grasps_span(method):
     rng = np.random.default_rng(0)
@@ -95,11 +130,13 @@ def test_positively_homogeneous_in_the_force_bounds(method):
     np.testing.assert_allclose(scaled, 3 * base, rtol=1e-5, atol=1e-8)
 
 
-def test_polyhedral_lies_between_exact_cones_of_friction_mu_cos_and_mu():
-    """The inscribed N-sided pyramid holds the circular cone of friction mu cos(pi / N)."""
-    g = random_grasps(4, contacts=3, seed=8)
+@pytest.mark.parametrize("sides, contacts", [(8, 3), (32, 4)])
+def test_polyhedral_lies_between_exact_cones_of_friction_mu_cos_and_mu(sides, contacts):
+    """The inscribed N-sided pyramid holds the circular cone of friction mu cos(pi / N). With 32
+    sides and 4 contacts the Minkowski sum would have 33^4 > MAX_HULL_POINTS points: the LP, which
+    needs no hull, still answers."""
+    g = random_grasps(4, contacts=contacts, seed=8)
     U = _unit(np.random.default_rng(4), 6)
-    sides = 8
     narrow = eg.Grasp(g.points, g.normals, g.friction * np.cos(np.pi / sides), g.max_force, torque_scale=g.torque_scale)
     low, poly, high = (eg.resistance(x, U, m, **o).resistance for x, m, o in
                        ((narrow, "exact", {}), (g, "polyhedral", {"sides": sides}), (g, "exact", {})))
