@@ -9,10 +9,12 @@ over). Numba-compiled functions (decorated with ``@njit``) are not mutated: mutm
 functions alone, and a kernel mutant would need its own compilation (minutes); the kernels are held to
 the numpy reference by tests/test_kernels.py and benchmarks/verify_kernels.py instead.
 
-Usage: python benchmarks/mutate.py [--minutes N] [--fresh] [--survivors [--and-unrun]] [--report-only] [PATTERN ...]
+Usage: python benchmarks/mutate.py [--minutes N] [--fresh] [--survivors [--and-unrun]] [--timeouts] [--report-only]
+                                  [PATTERN ...]
   PATTERN: mutant names to run, fnmatch style (default every mutant), e.g. "ellipgrasp.wrench.*";
   --survivors: run the unexplained survivors so far again (after adding tests), those the patterns match;
-  --and-unrun: with --survivors, the mutants without a result too.
+  --and-unrun: with --survivors, the mutants without a result too;
+  --timeouts: the mutants stopped for time so far again (those the patterns match), alone or with the above.
 """
 
 from __future__ import annotations
@@ -50,10 +52,12 @@ EXPLAINED = ROOT / "benchmarks" / "mutation_survivors.txt"
 #: Kinds of explanation that say no input tells the mutant apart (left out of the score).
 EQUIVALENT_KINDS = ("equivalent", "restated default", "import time")
 
-#: A mutant is stopped (and counted as killed: "timeout") after its tests' CPU time in the clean run,
-#: plus a second, times twice this. mutmut's default, 15, lets a mutant that loops (a range's step
-#: dropped) hold a worker for over an hour where the tests of a function take minutes.
-TIMEOUT_MULTIPLIER = 3.0
+#: A mutant is stopped (and counted as killed: "timeout") after this many times its tests' wall time
+#: in the clean run plus a second, or twice that in CPU time. mutmut's default, 15, lets a mutant that
+#: loops (a range's step dropped) hold a worker for over an hour where the tests of a function take
+#: minutes; 3 stopped mutants that only changed a message, their tests slowed by the other worker and
+#: by Dask's processes on two cores (``--timeouts`` runs the timed-out mutants again).
+TIMEOUT_MULTIPLIER = 6.0
 
 #: What the tests read besides the sources and tests.
 ALSO_COPY = ["README.md", "CONTRIBUTING.md", "docs", "examples", "benchmarks"]
@@ -145,14 +149,15 @@ def _percent(part: int, whole: int) -> str:
 
 def report(table: dict[str, dict[str, str]]) -> str:
     """The kill rate per module (killed, timed out and crashed, over those and the survivors and the
-    mutants no test reaches; mutants not run yet are left out), how many survivors are explained in
+    mutants no test reaches; mutants not run yet are left out), how many of the killed timed out, how
+    many survivors are explained in
     :data:`EXPLAINED`, the score (the kill rate without the survivors explained as equivalent) and
     the unexplained survivors by function.
     Length: one table and one listing, each a short loop."""
     reasons = explained()
     lines = [f"Mutation run of {time.strftime('%Y-%m-%d')} (python benchmarks/mutate.py)", "",
-             "| module | mutants | killed | survived | explained | no tests | not run | kill rate | score |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| module | mutants | killed | timed out | survived | explained | no tests | not run | kill rate | score |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     survivors: dict[str, dict[str, list[int]]] = collections.defaultdict(lambda: collections.defaultdict(list))
     totals: collections.Counter = collections.Counter()
     for module, statuses in sorted(table.items()):
@@ -160,11 +165,11 @@ def report(table: dict[str, dict[str, str]]) -> str:
         killed = counts["killed"] + counts["timeout"] + counts["segfault"]
         missed = counts["survived"] + counts["no tests"] + counts["suspicious"]
         totals.update(killed=killed, missed=missed, mutants=len(statuses), survived=counts["survived"],
-                      untested=counts["no tests"], pending=counts["not run"])
+                      untested=counts["no tests"], pending=counts["not run"], slow=counts["timeout"])
         known = [reasons[name][0] for name, status in statuses.items() if status == "survived" and name in reasons]
         same = sum(kind in EQUIVALENT_KINDS for kind in known)
         totals.update(explained=len(known), same=same)
-        lines.append(f"| {module} | {len(statuses)} | {killed} | {counts['survived']} | {len(known)} | "
+        lines.append(f"| {module} | {len(statuses)} | {killed} | {counts['timeout']} | {counts['survived']} | {len(known)} | "
                      f"{counts['no tests']} | {counts['not run']} | {_percent(killed, killed + missed)} | "
                      f"{_percent(killed, killed + missed - same)} |")
         for name, status in sorted(statuses.items()):
@@ -172,7 +177,8 @@ def report(table: dict[str, dict[str, str]]) -> str:
                 function, _, number = name.rpartition("__mutmut_")
                 survivors[function][status].append(int(number))
     whole = totals["killed"] + totals["missed"]
-    lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['survived']} | {totals['explained']} | "
+    lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['slow']} | {totals['survived']} | "
+                 f"{totals['explained']} | "
                  f"{totals['untested']} | {totals['pending']} | {_percent(totals['killed'], whole)} | "
                  f"{_percent(totals['killed'], whole - totals['same'])} |")
     lines += ["", f"Survivors not explained in benchmarks/mutation_survivors.txt, by function "
@@ -185,20 +191,21 @@ def report(table: dict[str, dict[str, str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False) -> list[str]:
+def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False, timeouts: bool = False) -> list[str]:
     """The names to give mutmut. mutmut reruns every mutant a pattern names, results or not: so the
     patterns become the names of the mutants they match that have no result yet (the survivors so far
     that benchmarks/mutation_survivors.txt does not explain, with ``survivors``; both with
-    ``also_unrun``). Patterns that match no recorded mutant (a first
-    run) go to mutmut as they are; mutants of functions edited since the last run are named at the
-    run after their generation."""
-    if not patterns and not survivors:
+    ``also_unrun``; the mutants stopped for time, with ``timeouts``, alone or besides those). Patterns
+    that match no recorded mutant (a first run) go to mutmut as they are; mutants of functions edited
+    since the last run are named at the run after their generation."""
+    if not patterns and not survivors and not timeouts:
         return []  # mutmut itself runs only the mutants without a result
     missed = ("survived", "no tests", "suspicious")
-    wanted = (missed + ("not run",) if also_unrun else missed) if survivors else ("not run",)
+    wanted = (missed if survivors else ()) + (("not run",) if also_unrun or not (survivors or timeouts) else ())
+    wanted += ("timeout",) if timeouts else ()
     matched = {name: status for statuses in results().values() for name, status in statuses.items()
                if not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)}
-    if not matched and not survivors:
+    if not matched and not (survivors or timeouts):
         return list(patterns)
     known = explained()  # a survivor explained away runs every test that reaches it again: minutes each
     return [name for name, status in matched.items() if status in wanted and not (status in missed and name in known)]
@@ -214,13 +221,15 @@ def main(argv: list[str] | None = None) -> int:
                              "the patterns match, if given), after new tests")
     parser.add_argument("--and-unrun", action="store_true",
                         help="with --survivors: also the mutants without a result (those the patterns match)")
+    parser.add_argument("--timeouts", action="store_true",
+                        help="run again the mutants stopped for time so far (those the patterns match)")
     parser.add_argument("--report-only", action="store_true", help="print the report of the results so far")
     args = parser.parse_args(argv)
     if not args.report_only:
-        patterns = _selection(args.patterns, args.survivors, args.and_unrun)
-        if (args.survivors or args.patterns) and not patterns:  # an empty list would run every mutant
-            print("mutate: no " + ("survivors" if args.survivors else "mutants without a result") + " to run",
-                  file=sys.stderr)
+        patterns = _selection(args.patterns, args.survivors, args.and_unrun, args.timeouts)
+        if (args.survivors or args.timeouts or args.patterns) and not patterns:  # an empty list runs every mutant
+            print("mutate: no " + ("survivors" if args.survivors else "timed-out mutants" if args.timeouts else
+                                   "mutants without a result") + " to run", file=sys.stderr)
         else:
             prepare(args.fresh)
             run(patterns, args.minutes)

@@ -28,8 +28,8 @@ def test_report_counts_explained_survivors_and_the_score(tmp_path, monkeypatch):
                      "pkg.mod.x_g__mutmut_1": "survived", "pkg.mod.x_g__mutmut_5": "survived",
                      "pkg.mod.x_g__mutmut_6": "not run"})
     text = mutate.report({"pkg.mod": statuses})
-    assert "| pkg.mod | 23 | 19 | 3 | 2 | 0 | 1 | 86.4 % | 90.5 % |" in text
-    assert "| all | 23 | 19 | 3 | 2 | 0 | 1 | 86.4 % | 90.5 % |" in text
+    assert "| pkg.mod | 23 | 19 | 1 | 3 | 2 | 0 | 1 | 86.4 % | 90.5 % |" in text
+    assert "| all | 23 | 19 | 1 | 3 | 2 | 0 | 1 | 86.4 % | 90.5 % |" in text
     listed = [line for line in text.splitlines() if line.startswith("- ")]
     assert listed == ["- pkg.mod.x_g: 1 survived (5)"]
     assert mutate.explained()["pkg.mod.x_g__mutmut_9"] == ("not worth a test", "a budget")
@@ -37,8 +37,9 @@ def test_report_counts_explained_survivors_and_the_score(tmp_path, monkeypatch):
 
 def test_patterns_name_only_the_mutants_without_a_result(monkeypatch, tmp_path):
     """mutmut reruns every mutant a pattern names: the script passes the matching mutants that have
-    no result (or the matching survivors with --survivors), a pattern unknown to the records as it is,
-    and nothing at all for a plain run (mutmut then skips every mutant with a result itself)."""
+    no result (or the matching survivors with --survivors, the timed-out ones with --timeouts), a
+    pattern unknown to the records as it is, and nothing at all for a plain run (mutmut then skips
+    every mutant with a result itself)."""
     mutate = _mutate_module()
     table = {"pkg.a": {"pkg.a.x_f__mutmut_1": "killed", "pkg.a.x_f__mutmut_2": "not run",
                        "pkg.a.x_f__mutmut_3": "survived", "pkg.a.x_g__mutmut_1": "not run"},
@@ -61,3 +62,9 @@ def test_patterns_name_only_the_mutants_without_a_result(monkeypatch, tmp_path):
     notes.write_text("pkg.a.x_f: 3 | equivalent | a rename\n", encoding="utf-8")
     monkeypatch.setattr(mutate, "EXPLAINED", notes)
     assert mutate._selection([], True) == ["pkg.b.x_h__mutmut_2"]  # an explained survivor is not rerun
+    table["pkg.b"]["pkg.b.x_h__mutmut_3"] = "timeout"
+    assert mutate._selection([], False, timeouts=True) == ["pkg.b.x_h__mutmut_3"]
+    assert mutate._selection(["pkg.a.*"], False, timeouts=True) == []
+    assert sorted(mutate._selection(["pkg.b.*"], True, timeouts=True)) == ["pkg.b.x_h__mutmut_2", "pkg.b.x_h__mutmut_3"]
+    assert sorted(mutate._selection(["pkg.b.*"], False, also_unrun=True, timeouts=True)) == [
+        "pkg.b.x_h__mutmut_1", "pkg.b.x_h__mutmut_3"]
