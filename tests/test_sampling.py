@@ -61,10 +61,28 @@ def test_antipodal_pairs_lie_in_both_cones():
 
 def test_bad_input_names_the_argument():
     obj = sphere()
-    with pytest.raises(ValueError, match="fingers"):
+    with pytest.raises(ValueError, match="^fingers must be"):
         antipodal_grasps(obj, 1, 5)
-    with pytest.raises(ValueError, match="friction"):
+    with pytest.raises(ValueError, match="^friction must be"):
         antipodal_grasps(obj, 2, 5, friction=0.0)
+
+
+@pytest.mark.parametrize("fingers", [2, 3, 4])
+def test_antipodal_grasps_defaults_shape_reference_and_seed(fingers):
+    """Friction 0.5, max force 1, no min force and seed 0 by default; the pair plus fingers - 2
+    surface contacts; the object's centre and torque scale; the same seed gives the same grasps
+    (the extra contacts too), seed None fresh ones."""
+    obj = mesh_object(trimesh.creation.box(extents=(1.0, 2.0, 3.0)).apply_translation([0.5, -1.0, 2.0]), "box")
+    g = antipodal_grasps(obj, fingers, 6)
+    assert g.batch_shape == (6,) and g.contact_count == fingers
+    np.testing.assert_array_equal(g.friction, 0.5)
+    np.testing.assert_array_equal(g.max_force, 1.0)
+    np.testing.assert_array_equal(g.min_force, 0.0)
+    np.testing.assert_allclose(g.center, np.broadcast_to([0.5, -1.0, 2.0], (6, 3)), atol=1e-12)
+    np.testing.assert_allclose(g.torque_scale, 1.0 / np.linalg.norm([0.5, 1.0, 1.5]))
+    np.testing.assert_array_equal(g.points, antipodal_grasps(obj, fingers, 6, seed=0).points)
+    fresh = antipodal_grasps(obj, fingers, 6, seed=None)
+    assert fresh.batch_shape == (6,) and not np.array_equal(fresh.points, g.points)
 
 
 @pytest.mark.parametrize("options, words", [({"seed": "x"}, r"seed must be an integer >= 0"),
