@@ -38,11 +38,22 @@ def _mutmut_durations() -> dict:
     return json.loads(stats.read_text()).get("duration_by_test", {}) if stats.is_file() else {}
 
 
+#: Why the tests marked ``dask`` are skipped with a mutant switched on.
+FORKED_DASK = ("mutmut runs each mutant in a process forked from one that has run Dask, whose threads do not "
+               "survive the fork: Dask then waits forever")
+
+
 def pytest_collection_modifyitems(items):
-    """Under mutmut, with a mutant switched on: the quickest tests first (mutmut runs with -x, so a
-    killed mutant costs the time up to its first failing test, and mutmut passes the tests in no
-    particular order), file by file so that module fixtures are made once."""
-    if "__mutmut_" not in os.environ.get("MUTANT_UNDER_TEST", "") or not (durations := _mutmut_durations()):
+    """Under mutmut, with a mutant switched on: the tests that start Dask skipped (:data:`FORKED_DASK`;
+    they would hang until mutmut's timeout, which counts as a kill), and the quickest tests first
+    (mutmut runs with -x, so a killed mutant costs the time up to its first failing test, and mutmut
+    passes the tests in no particular order), file by file so that module fixtures are made once."""
+    if "__mutmut_" not in os.environ.get("MUTANT_UNDER_TEST", ""):
+        return
+    for item in items:
+        if item.get_closest_marker("dask"):
+            item.add_marker(pytest.mark.skip(reason=FORKED_DASK))
+    if not (durations := _mutmut_durations()):
         return
     files: dict = collections.defaultdict(list)
     for item in items:

@@ -227,6 +227,7 @@ def test_rows_are_what_evaluate_gives_for_the_stored_grasps(built):
     assert set(table.column("sound_quality").to_pylist()) == {None}
 
 
+@pytest.mark.dask
 def test_pandas_duckdb_and_dask_read_the_files_unchanged(built):
     duckdb = pytest.importorskip("duckdb")
     pd = pytest.importorskip("pandas")
@@ -297,6 +298,7 @@ def scheduler_processes(tmp_path):
             process.wait(timeout=30)
 
 
+@pytest.mark.dask
 def test_the_same_rows_on_every_engine_and_worker_count(built, tmp_path, scheduler_processes):
     """In this process (the fixture), on the embedded cluster of 2 workers, and on a real scheduler
     with two worker processes given by address: the same rows."""
@@ -317,6 +319,7 @@ def test_the_same_rows_on_every_engine_and_worker_count(built, tmp_path, schedul
         _same_rows(table, expected)
 
 
+@pytest.mark.dask
 def test_the_embedded_cluster_on_real_object_meshes(tmp_path):
     """Four of pybullet_data's random_urdfs objects (URDFs with their OBJ meshes), default engine."""
     pybullet_data = pytest.importorskip("pybullet_data")
@@ -331,6 +334,7 @@ def test_the_embedded_cluster_on_real_object_meshes(tmp_path):
     assert max(extents) < 0.3  # the URDF's 0.015 scale was applied (the raw meshes span about 8 units)
 
 
+@pytest.mark.dask
 def test_a_task_whose_worker_died_is_failed_and_redone_by_the_next_run(tmp_path, monkeypatch):
     """A task whose future raises (as a KilledWorker does once Dask gives up on it) is listed as
     failed and the others are written; rerunning does that task alone."""
