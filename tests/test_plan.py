@@ -314,3 +314,21 @@ def test_opposed_candidates_alternate_between_opposite_sides_and_spread_out():
     partner = np.array([rng.choice(np.flatnonzero(cloud.normals @ cloud.normals[i] >= 0.9)) for i in first[:300]])
     random_gap = np.linalg.norm(cloud.points[partner] - cloud.points[first[:300]], axis=1).mean()
     assert spread > 1.15 * random_gap  # farthest of the qualifying samples: 1.33 here; any one of them: about 1
+
+
+def test_objective_values_are_each_methods_quality_and_minus_infinity_where_open():
+    """The planners' objectives, against the methods called directly: d_min of the paper cone (the
+    default), the refined quality, the exact epsilon; -inf where a grasp is not force closure."""
+    from ellipgrasp.mesh.objectives import objective_values
+    from ellipgrasp.methods.ellipsoid import evaluate_ellipsoid
+    from ellipgrasp.methods.exact import evaluate_exact
+    from ellipgrasp.testing import random_grasps
+
+    g = random_grasps(12, contacts=3, seed=2)
+    plain, refined, exact = evaluate_ellipsoid(g, "paper"), evaluate_ellipsoid(g, "paper", refine=True), evaluate_exact(g)
+    assert exact.force_closure.any() and not exact.force_closure.all()
+    for objective, ev, value in (("dmin", plain, plain.quality), ("refined", refined, refined.refined_quality),
+                                 ("exact", exact, exact.quality)):
+        expected = np.where(ev.force_closure, value, -np.inf)
+        np.testing.assert_allclose(objective_values(g, objective), expected, rtol=1e-12)
+    assert not np.allclose(refined.refined_quality[refined.force_closure], plain.quality[plain.force_closure])

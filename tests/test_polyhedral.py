@@ -45,11 +45,22 @@ def test_lp_test_agrees_with_hull(norm):
 
 
 def test_lp_detects_flat_and_strictly_positive_cases():
-    """Square corners contain the origin; a segment through it does not (flat)."""
+    """Square corners contain the origin; a segment through it does not (flat), also when given by as
+    many points as the space has dimensions, or flat to within 1e-9 of its size (at any scale); a
+    triangle about the origin has only as many differences as dimensions. The planar pair's two
+    force triangles conv{0, F(n +- mu t)} (each contact's tangent turned with its normal) hold the
+    origin inside their sum, as the closed form of its epsilon says."""
     square = np.array([[1.0, 1], [1, -1], [-1, 1], [-1, -1]])
     assert lp_force_closure([square])
     assert not lp_force_closure([square + [1.0, 0.0]])  # origin on the boundary
     assert not lp_force_closure([np.array([[1.0, 0.0], [-1.0, 0.0]])])
+    assert not lp_force_closure([np.array([[1.0, 0.0], [0.0, 0.0], [-1.0, 0.0]])])
+    assert lp_force_closure([np.array([[1.0, 0.0], [-1.0, 1.0], [-1.0, -1.0]])])  # exactly D differences
+    thin = np.array([[1.0, 1e-10], [1.0, -1e-10], [-1.0, 1e-10], [-1.0, -1e-10]])  # flat to within 1e-9
+    assert not lp_force_closure([thin]) and not lp_force_closure([1e3 * thin])
+    n, t = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    triangles = [np.array([[0.0, 0.0], F * (side * n + MU * side * t), F * (side * n - MU * side * t)]) for side in (1, -1)]
+    assert lp_force_closure(triangles)
 
 
 def test_l1_distance_closed_forms():

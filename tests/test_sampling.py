@@ -67,6 +67,26 @@ def test_bad_input_names_the_argument():
         antipodal_grasps(obj, 2, 5, friction=0.0)
 
 
+def test_too_few_antipodal_pairs_is_a_value_error_saying_what_to_do():
+    """With friction 1e-6 a pair must meet a facet of the sphere within a micro-radian of its normal:
+    none does in 50 rounds, and the message says how many were found and what to change."""
+    with pytest.raises(ValueError, match=r"^found only 0 antipodal pairs of 5 on sphere with friction 1e-06; raise "
+                                         r"the friction or sample surface grasps instead\.$"):
+        antipodal_grasps(sphere(), 2, 5, friction=1e-6)
+
+
+def test_antipodal_pairs_found_over_many_rounds_add_up():
+    """With friction 0.01 few rays meet a facet of the sphere within atan(0.01) of its normal, so
+    the pairs are gathered over several rounds; all of them count, and each lies in both cones."""
+    g = antipodal_grasps(sphere(), 2, 40, friction=0.01, seed=5)
+    d = g.points[:, 1] - g.points[:, 0]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    limit = 1 / np.sqrt(1 + 0.01**2)
+    assert g.batch_shape == (40,)
+    assert np.all(np.sum(d * g.normals[:, 0], axis=1) >= limit - 1e-9)
+    assert np.all(np.sum(-d * g.normals[:, 1], axis=1) >= limit - 1e-9)
+
+
 @pytest.mark.parametrize("fingers", [2, 3, 4])
 def test_antipodal_grasps_defaults_shape_reference_and_seed(fingers):
     """Friction 0.5, max force 1, no min force and seed 0 by default; the pair plus fingers - 2
