@@ -332,3 +332,17 @@ def test_objective_values_are_each_methods_quality_and_minus_infinity_where_open
         expected = np.where(ev.force_closure, value, -np.inf)
         np.testing.assert_allclose(objective_values(g, objective), expected, rtol=1e-12)
     assert not np.allclose(refined.refined_quality[refined.force_closure], plain.quality[plain.force_closure])
+
+
+def test_reranked_orders_the_scored_head_stably_and_keeps_the_rest():
+    """The first 30 of 40 candidates scored with many ties (values 0, 1 or -inf): by value, high
+    first, ties in their given order (Python's sorted, which is stable), then the 10 unscored rows
+    as given; the values in that order, NaN for the unscored."""
+    from ellipgrasp.mesh.objectives import reranked
+
+    order = np.random.default_rng(3).permutation(40)
+    values = np.array([(0.0, 1.0, -np.inf)[k % 3] for k in range(30)])
+    rows, got = reranked(order, values)
+    ranking = sorted(range(30), key=lambda k: -values[k])
+    np.testing.assert_array_equal(rows, np.concatenate([order[ranking], order[30:]]))
+    np.testing.assert_array_equal(got, np.concatenate([values[ranking], np.full(10, np.nan)]))

@@ -292,3 +292,16 @@ def test_surface_grasps_carry_the_object_and_the_documented_defaults():
     assert surface_grasps(obj, fingers=3, count=5, seed=None).points.shape == (5, 3, 3)
     with pytest.raises(ValueError, match=r"^fingers must"):
         surface_grasps(obj, fingers=0, count=5)
+
+
+def test_facet_grasps_defaults_seed_and_as_many_fingers_as_faces():
+    """Friction 0.5, max force 1 and seed 0 by default, seed None fresh grasps; a box's 12 facets
+    take 12 fingers, one per facet."""
+    obj = mesh_object(trimesh.creation.box(extents=(1.0, 2.0, 3.0)), "box")
+    g = facet_grasps(obj, 3, 5)
+    np.testing.assert_array_equal(g.friction, 0.5)
+    np.testing.assert_array_equal(g.max_force, 1.0)
+    np.testing.assert_array_equal(g.points, facet_grasps(obj, 3, 5, seed=0).points)
+    assert not np.array_equal(facet_grasps(obj, 3, 5, seed=None).points, g.points)
+    every = facet_grasps(obj, 12, 2)
+    assert every.contact_count == 12 and all(len(np.unique(row, axis=0)) == 12 for row in every.points)
