@@ -150,9 +150,8 @@ def _percent(part: int, whole: int) -> str:
 def report(table: dict[str, dict[str, str]]) -> str:
     """The kill rate per module (killed, timed out and crashed, over those and the survivors and the
     mutants no test reaches; mutants not run yet are left out), how many of the killed timed out, how
-    many survivors are explained in
-    :data:`EXPLAINED`, the score (the kill rate without the survivors explained as equivalent) and
-    the unexplained survivors by function.
+    many survivors are explained in :data:`EXPLAINED`, the score (the kill rate without the survivors
+    explained as equivalent) and the unexplained survivors by function.
     Length: one table and one listing, each a short loop."""
     reasons = explained()
     lines = [f"Mutation run of {time.strftime('%Y-%m-%d')} (python benchmarks/mutate.py)", "",
@@ -165,7 +164,7 @@ def report(table: dict[str, dict[str, str]]) -> str:
         killed = counts["killed"] + counts["timeout"] + counts["segfault"]
         missed = counts["survived"] + counts["no tests"] + counts["suspicious"]
         totals.update(killed=killed, missed=missed, mutants=len(statuses), survived=counts["survived"],
-                      untested=counts["no tests"], pending=counts["not run"], slow=counts["timeout"])
+                      untested=counts["no tests"], pending=counts["not run"], timeouts=counts["timeout"])
         known = [reasons[name][0] for name, status in statuses.items() if status == "survived" and name in reasons]
         same = sum(kind in EQUIVALENT_KINDS for kind in known)
         totals.update(explained=len(known), same=same)
@@ -177,9 +176,8 @@ def report(table: dict[str, dict[str, str]]) -> str:
                 function, _, number = name.rpartition("__mutmut_")
                 survivors[function][status].append(int(number))
     whole = totals["killed"] + totals["missed"]
-    lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['slow']} | {totals['survived']} | "
-                 f"{totals['explained']} | "
-                 f"{totals['untested']} | {totals['pending']} | {_percent(totals['killed'], whole)} | "
+    lines.append(f"| all | {totals['mutants']} | {totals['killed']} | {totals['timeouts']} | {totals['survived']} | "
+                 f"{totals['explained']} | {totals['untested']} | {totals['pending']} | {_percent(totals['killed'], whole)} | "
                  f"{_percent(totals['killed'], whole - totals['same'])} |")
     lines += ["", f"Survivors not explained in benchmarks/mutation_survivors.txt, by function "
                   f"({totals['missed'] - totals['explained']}; mutant numbers; `mutmut show NAME__mutmut_N` in "
@@ -201,8 +199,9 @@ def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False, t
     if not patterns and not survivors and not timeouts:
         return []  # mutmut itself runs only the mutants without a result
     missed = ("survived", "no tests", "suspicious")
-    wanted = (missed if survivors else ()) + (("not run",) if also_unrun or not (survivors or timeouts) else ())
-    wanted += ("timeout",) if timeouts else ()
+    wanted = set(missed if survivors else ()) | ({"timeout"} if timeouts else set())
+    if also_unrun or not wanted:
+        wanted.add("not run")
     matched = {name: status for statuses in results().values() for name, status in statuses.items()
                if not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)}
     if not matched and not (survivors or timeouts):

@@ -208,10 +208,18 @@ def test_size_and_face_limits_are_checked(tmp_path, monkeypatch):
         (MemoryError(), r"'.*box.obj' is too large to load into memory"),
         (IndexError("index 9 is out of bounds"), r"could not read '.*box.obj' as OBJ: IndexError: index 9 is out of bounds"),
         (KeyError("buffers"), r"as OBJ: KeyError: 'buffers'"),
+        # the error's first line: a ValueError's message alone, another type or an empty message with
+        # the type's name, cut to 160 characters
+        (ValueError("first line\nsecond line"), r"as OBJ: first line$"),
+        (ValueError(""), r"as OBJ: ValueError$"),
+        (KeyError(), r"as OBJ: KeyError$"),
+        (ValueError("x" * 160), r"as OBJ: x{160}$"),
+        (ValueError("x" * 161), r"as OBJ: x{160}\.\.\.$"),
     ],
 )
 def test_errors_inside_trimesh_become_value_errors(tmp_path, monkeypatch, raised, message):
-    """MemoryError and any other exception from trimesh's loader: ValueError naming the file."""
+    """MemoryError and any other exception from trimesh's loader: ValueError naming the file and
+    showing the error's first line."""
     def fail(*args, **kwargs):
         raise raised
 

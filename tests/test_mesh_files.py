@@ -1,4 +1,4 @@
-"""Reading mesh files: the checks made before trimesh loads a file, glTF, Latin-1 text, error lines.
+"""Reading mesh files: the checks made before trimesh loads a file, glTF, Latin-1 text, memory.
 
 Each file is written by hand (or by trimesh's exporters) so that the expected answer is known: the
 faces a header counts, a box's 12 faces and its torque scale 1 / |(0.5, 1, 1.5)|.
@@ -11,7 +11,6 @@ import trimesh
 import ellipgrasp.mesh.loading as loading
 from ellipgrasp.mesh import load_mesh
 
-BOX_VERTICES = "".join(f"v {x} {y} {z}\n" for x in (0, 1) for y in (0, 1) for z in (0, 1))
 BOX_FACES = ((1, 3, 4), (1, 4, 2), (5, 6, 8), (5, 8, 7), (1, 2, 6), (1, 6, 5),
              (3, 7, 8), (3, 8, 4), (1, 5, 7), (1, 7, 3), (2, 4, 8), (2, 8, 6))
 
@@ -99,26 +98,6 @@ def test_latin1_text_with_a_nan_vertex_is_refused(tmp_path):
     path.write_bytes(("# caf\xe9\n" + obj_box().replace("v 1 1 1", "v nan 1 1")).encode("latin-1"))
     with pytest.raises(ValueError, match=r"must have finite vertex coordinates"):
         load_mesh(path)
-
-
-@pytest.mark.parametrize("raised, shown", [
-    (ValueError("first line\nsecond line"), "first line"),
-    (ValueError(""), "ValueError"),
-    (KeyError(), "KeyError"),
-    (IndexError("index 9"), "IndexError: index 9"),
-    (ValueError("x" * 160), "x" * 160),
-    (ValueError("x" * 161), "x" * 160 + r"\.\.\."),
-])
-def test_a_loader_error_is_shown_by_its_first_line(tmp_path, monkeypatch, raised, shown):
-    """An error from trimesh's loader is shown by its message's first line (a ValueError's message
-    alone; another type, or an empty message, with the type's name), cut to 160 characters."""
-    def fail(*args, **kwargs):
-        raise raised
-
-    (tmp_path / "box.obj").write_text(BOX_VERTICES)
-    monkeypatch.setattr(trimesh, "load", fail)
-    with pytest.raises(ValueError, match=r"could not read '.*box\.obj' as OBJ: " + shown + "$"):
-        load_mesh(tmp_path / "box.obj")
 
 
 def test_a_file_of_exactly_the_size_limit_loads_and_its_object_is_named_by_the_file(tmp_path, monkeypatch):

@@ -41,22 +41,33 @@ def test_antipodal_pair_closed_forms():
     np.testing.assert_allclose(soft.extras["torsion_moments"][3], [-TORSION * FMAX, TORSION * FMAX], rtol=1e-5)
 
 
-@pytest.mark.parametrize("norm, share", [("linf", 2.0), ("l1", 1.0)])
+#: The antipodal pair's norms with the share of fmax its two normal forces may each carry (both up
+#: to fmax in L-infinity; fmax between them in L1).
+SHARES = [("linf", 2.0), ("l1", 1.0)]
+
+
+def _high_friction_pair(share):
+    """The pair with friction 100 and its closed-form resistance along +e_0 .. +e_5: the axis force
+    fmax, across the axis share * mu * fmax, the axis torque 0, the torques across R times that."""
+    mu = 100.0
+    across = share * mu * FMAX
+    return (eg.Grasp(POINTS, NORMALS, mu, FMAX, torque_scale=GAMMA),
+            np.array([FMAX, across, across, 0.0, R * across * GAMMA, R * across * GAMMA]))
+
+
+@pytest.mark.parametrize("norm, share", SHARES)
 def test_antipodal_pair_closed_forms_at_high_friction_and_in_both_norms(norm, share):
     """The same pair with friction 100, where the rays across the axis are 200 times the axis force
     (the bound on them that the cone programs are given must not cut them short): across the axis
     2 mu fmax with each finger's normal force up to fmax (L-infinity), mu fmax where the normal forces
     share fmax (L1: the best mix of the two fingers' wrench sets puts half of fmax on each), the
     torques across it R times that; the axis force fmax either way (one finger pushes alone)."""
-    mu = 100.0
-    pair = eg.Grasp(POINTS, NORMALS, mu, FMAX, torque_scale=GAMMA)
-    across = share * mu * FMAX
-    expected = [FMAX, across, across, 0.0, R * across * GAMMA, R * across * GAMMA]
+    pair, expected = _high_friction_pair(share)
     got = eg.resistance(pair, np.concatenate([np.eye(6), -np.eye(6)]), "exact", norm=norm).resistance
-    np.testing.assert_allclose(got, expected + expected, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(got, np.concatenate([expected, expected]), rtol=1e-6, atol=1e-6)
 
 
-@pytest.mark.parametrize("norm, share", [("linf", 2.0), ("l1", 1.0)])
+@pytest.mark.parametrize("norm, share", SHARES)
 def test_an_undecided_cone_program_falls_back_to_the_inscribed_pyramid(monkeypatch, norm, share):
     """Where Clarabel leaves the ray's program undecided, the resistance is the 32-sided inscribed
     pyramid's (an LP): a certified lower bound, between cos(pi / 32) times the closed form (the
@@ -65,10 +76,8 @@ def test_an_undecided_cone_program_falls_back_to_the_inscribed_pyramid(monkeypat
     from ellipgrasp.methods import socp_radius
 
     monkeypatch.setattr(socp_radius, "_socp_radius", lambda *args, **kwargs: (None, None))
-    mu = 100.0
-    pair = eg.Grasp(POINTS, NORMALS, mu, FMAX, torque_scale=GAMMA)
-    across = share * mu * FMAX
-    closed = np.array([FMAX, across, across, R * across * GAMMA, R * across * GAMMA])
+    pair, expected = _high_friction_pair(share)
+    closed = expected[[0, 1, 2, 4, 5]]  # the axis torque, 0, has no ray
     res = eg.resistance(pair, np.eye(6)[[0, 1, 2, 4, 5]], "exact", norm=norm)
     got = res.resistance
     assert got[0] == pytest.approx(FMAX, rel=1e-6)

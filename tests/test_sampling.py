@@ -42,14 +42,19 @@ def test_area_weighting():
     assert np.allclose(np.abs(n[on_ends, 2]), 1.0)
 
 
+def assert_pairs_in_both_cones(g, friction):
+    """The line between each grasp's first two contacts lies within atan(friction) of both inward normals."""
+    d = g.points[:, 1] - g.points[:, 0]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    limit = 1 / np.sqrt(1 + friction**2)
+    assert np.all(np.sum(d * g.normals[:, 0], axis=1) >= limit - 1e-9)
+    assert np.all(np.sum(-d * g.normals[:, 1], axis=1) >= limit - 1e-9)
+
+
 def test_antipodal_pairs_lie_in_both_cones():
     obj = sphere()
     g = antipodal_grasps(obj, 2, 50, friction=0.3, seed=3)
-    d = g.points[:, 1] - g.points[:, 0]
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    limit = 1 / np.sqrt(1 + 0.3**2)
-    assert np.all(np.sum(d * g.normals[:, 0], axis=1) >= limit - 1e-9)
-    assert np.all(np.sum(-d * g.normals[:, 1], axis=1) >= limit - 1e-9)
+    assert_pairs_in_both_cones(g, 0.3)
     # on a sphere the ray along the inward normal exits diametrically opposite
     assert np.allclose(np.linalg.norm(g.points[:, 1] - g.points[:, 0], axis=1), 0.1, rtol=2e-3)
     four = antipodal_grasps(obj, 4, 40, friction=0.5, seed=4)
@@ -79,12 +84,8 @@ def test_antipodal_pairs_found_over_many_rounds_add_up():
     """With friction 0.01 few rays meet a facet of the sphere within atan(0.01) of its normal, so
     the pairs are gathered over several rounds; all of them count, and each lies in both cones."""
     g = antipodal_grasps(sphere(), 2, 40, friction=0.01, seed=5)
-    d = g.points[:, 1] - g.points[:, 0]
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    limit = 1 / np.sqrt(1 + 0.01**2)
     assert g.batch_shape == (40,)
-    assert np.all(np.sum(d * g.normals[:, 0], axis=1) >= limit - 1e-9)
-    assert np.all(np.sum(-d * g.normals[:, 1], axis=1) >= limit - 1e-9)
+    assert_pairs_in_both_cones(g, 0.01)
 
 
 @pytest.mark.parametrize("fingers", [2, 3, 4])
