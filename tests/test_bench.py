@@ -81,6 +81,11 @@ def test_distinct_choices_rows_have_no_repeats():
         rows = distinct_choices(rng, population, size, 2000)
         assert rows.shape == (2000, size) and rows.min() >= 0 and rows.max() < population
         assert all(len(set(r)) == size for r in rows)
+    # redrawn rows (7 in 10 rows of 5 draws from 10 have a repeat) are uniform too: each value in a
+    # given column of a tenth of the rows
+    rows = distinct_choices(rng, 10, 5, 20_000)
+    shares = np.stack([np.mean(rows == value, axis=0) for value in range(10)])
+    np.testing.assert_allclose(shares, 0.1, atol=0.01)
 
 
 def test_evaluate_stream_passes_the_method_on():

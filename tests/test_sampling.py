@@ -170,6 +170,28 @@ def test_first_hits_on_one_triangle(embree):
     np.testing.assert_allclose(mesh.face_normals[0], TRIANGLE_NORMAL, atol=1e-12)
 
 
+def test_rays_through_a_triangles_edges_and_corners_hit_it():
+    """The numpy caster counts a triangle's boundary in (a closed mesh's ray through a shared edge
+    must hit one of its faces): rays straight down at the dyadic points (0, 1/4), (1/4, 0),
+    (1/2, 1/2) on its three edges and at its three corners hit at distance 1, exactly."""
+    mesh = trimesh.Trimesh([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[0, 1, 2]], process=False)
+    at = np.array([[0.0, 0.25], [0.25, 0.0], [0.5, 0.5], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    origins = np.column_stack([at, np.ones(len(at))])
+    rays, faces, distance = first_hits(mesh, origins, np.tile([0.0, 0.0, -1.0], (len(at), 1)), embree=False)
+    np.testing.assert_array_equal(rays, np.arange(len(at)))
+    np.testing.assert_array_equal(distance, np.ones(len(at)))
+    assert np.all(faces == 0)
+
+
+def test_embree_is_not_available_where_a_mesh_has_no_ray_caster():
+    class NoRays:
+        @property
+        def ray(self):
+            raise ImportError("trimesh's fallback intersector needs rtree")
+
+    assert embree_available(NoRays()) is False
+
+
 # Walks along rays through the L-shaped prism at the height z = 0.2 (in its 0.5 depth): the surfaces
 # crossed, in order, as (point, outward normal), found by hand from the outline. The first ray, along
 # (-1, 0.8) from (3.2, -0.5), enters the bar at y = 0, leaves it at y = 1 into the notch, enters the

@@ -21,8 +21,9 @@ from ellipgrasp.methods.exact import evaluate_exact
 OBJECTIVES = ("dmin", "refined", "exact")
 
 
-def objective_values(grasps: Grasp, objective: str, cone: str = "paper") -> np.ndarray:
-    """(B,) the objective of a batch of grasps (B,): higher is better, -inf where not force closure."""
+def objective_values(grasps: Grasp, objective: str, cone="paper") -> np.ndarray:
+    """(B,) the objective of a batch of grasps (B,): higher is better, -inf where not force closure;
+    ``cone`` (a model name or an EllipsoidCone) makes the ellipsoids of "dmin" and "refined"."""
     if objective == "exact":
         ev = evaluate_exact(grasps)
         return np.where(ev.force_closure, ev.quality, -np.inf)

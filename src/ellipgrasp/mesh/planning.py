@@ -265,8 +265,7 @@ def _pick(opts: PlanOptions, score: Scorer, tuples: np.ndarray, values: np.ndarr
     order = order[np.isfinite(values[order])][:200]
     objective = None
     if opts.objective != "dmin" and len(order):
-        head_values = objective_values(score.grasps(tuples[order[:rerank]]), opts.objective,
-                                       opts.cone if isinstance(opts.cone, str) else "paper")
+        head_values = objective_values(score.grasps(tuples[order[:rerank]]), opts.objective, opts.cone)
         order, objective = reranked(order, head_values)
     chosen = niches(score.cloud.points[tuples[order]], opts.top, min_distance)
     picked = order[chosen]

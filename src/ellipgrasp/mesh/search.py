@@ -175,6 +175,9 @@ class Search:
     """The population search of :func:`plan_grasps` (one instance per plan, counting rounds and
     restarts over its runs)."""
 
+    #: The clock the deadlines are read on (seconds); a test may give an instance one that ticks by rule.
+    clock = staticmethod(time.perf_counter)
+
     def __init__(self, cloud, pairs, fingers, extent, rng, population, children, fresh, niche):
         self.cloud, self.pairs, self.fingers, self.extent, self.rng = cloud, pairs, fingers, extent, rng
         self.population, self.children, self.fresh, self.niche = population, children, fresh, niche
@@ -189,7 +192,7 @@ class Search:
         hall_tuples, hall_values = tuples[:0], values[:0]
         last, stale, record, done = 0.0, 0, -np.inf, 0
         while True:
-            now = time.perf_counter()
+            now = self.clock()
             restart = patience is not None and stale >= patience
             if rounds is not None:
                 if done >= rounds:
@@ -219,7 +222,9 @@ class Search:
             self.rounds += 1
             done += 1
             top_value = float(np.max(values)) if len(values) else -np.inf
-            stale = 0 if top_value > record + 1e-3 * abs(record) else stale + 1
+            # a gain: the first finite record of a start, or 0.1 % above the record (-inf + inf is NaN)
+            gained = top_value > record + 1e-3 * abs(record) if np.isfinite(record) else top_value > record
+            stale = 0 if gained else stale + 1
             record = max(record, top_value)
-            last = time.perf_counter() - now
+            last = self.clock() - now
         return np.concatenate([hall_tuples, tuples]), np.concatenate([hall_values, values])
