@@ -434,3 +434,12 @@ def test_a_population_short_of_its_size_passes_no_floor(box_cloud):
     score = RecordingScore()
     search.run(score, *_start(search, score), np.inf, None, CANDIDATES, 8, rounds=3)
     assert [floor for _, floor in score.calls] == [-np.inf] * 4
+
+
+def test_opposed_candidates_start_anywhere_and_draw_from_the_whole_cloud(box_cloud):
+    """The first contacts are drawn per row from every cloud point, and so are the samples the
+    others come from (point 0 included)."""
+    cloud, _ = box_cloud
+    small = _cloud(cloud.points[:40], cloud.normals[:40], cloud.wrenches[:40])
+    out = search_module.opposed(small, 2000, 3, np.random.default_rng(13))
+    assert set(out[:, 0].tolist()) == set(range(40)) and set(out[:, 1:].ravel().tolist()) == set(range(40))

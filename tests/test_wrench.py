@@ -1,6 +1,7 @@
 """Grasp maps against the cross product."""
 
 import numpy as np
+import pytest
 
 from ellipgrasp import Grasp
 from ellipgrasp.wrench import contact_wrenches, grasp_maps, skew, wrench_dimension
@@ -49,3 +50,19 @@ def test_contact_wrenches_in_force_space_are_the_forces():
     np.testing.assert_array_equal(contact_wrenches(g, forces, "force"), forces)
     spatial = contact_wrenches(g, forces)
     np.testing.assert_allclose(spatial[..., 3:], 0.5 * np.cross(g.points[:, None], forces), rtol=1e-15)
+
+
+def test_torsion_wrenches_are_the_scaled_normals_in_spatial_wrench_space_only():
+    """[0, gamma n] per contact by default (spatial wrench space); zero in force space and in the
+    plane, where a contact has no torsion."""
+    from ellipgrasp.wrench import torsion_wrenches
+
+    normals = np.array([[[0.0, 0.0, 1.0], [0.6, 0.8, 0.0]]])
+    spatial = Grasp(np.zeros((1, 2, 3)), normals, 0.5, torque_scale=2.0)
+    expected = np.concatenate([np.zeros((1, 2, 3)), 2.0 * normals], axis=-1)
+    np.testing.assert_array_equal(torsion_wrenches(spatial), expected)
+    np.testing.assert_array_equal(torsion_wrenches(spatial, "force"), np.zeros((1, 2, 3)))
+    planar = Grasp(np.zeros((1, 2, 2)), np.array([[[0.0, 1.0], [1.0, 0.0]]]), 0.5)
+    np.testing.assert_array_equal(torsion_wrenches(planar), np.zeros((1, 2, 3)))
+    with pytest.raises(ValueError, match="^space must be one of"):
+        torsion_wrenches(spatial, "torque")
