@@ -130,13 +130,6 @@ def test_antipodal_partners_lie_in_both_cones():
     limit = 1.0 / np.sqrt(1.0 + 0.3**2)
     assert np.all(np.sum(d * cloud.normals[pairs[:, 0]], axis=1) >= limit - 1e-12)
     assert np.all(np.sum(-d * cloud.normals[pairs[:, 1]], axis=1) >= limit - 1e-12)
-    # every point of 20 antipodal couples on a sphere (normals to its centre) is drawn with its partner
-    half = np.random.default_rng(1).normal(size=(10, 3))
-    points = np.concatenate([half, -half]) / np.linalg.norm(np.concatenate([half, -half]), axis=1, keepdims=True)
-    sphere = object.__new__(SurfaceCloud)
-    sphere.points, sphere.normals = points, -points
-    pairs = antipodal_partners(sphere, 0.05, 20_000, rng)
-    assert set(pairs.ravel().tolist()) == set(range(20)) and np.all(np.abs(pairs[:, 0] - pairs[:, 1]) == 10)
 
 
 @pytest.mark.parametrize("kwargs, message", [({"fingers": 1}, "fingers"), ({"time_budget": 0.0}, "time_budget"),

@@ -6,6 +6,7 @@ import types
 
 import numpy as np
 import pytest
+from test_search import RecordingScore
 
 from ellipgrasp.cones import EllipsoidCone
 from ellipgrasp.mesh import planning, resolve_object
@@ -34,18 +35,6 @@ class StubSearch:
         return tuples, values
 
 
-class CountingScore:
-    """A stand-in scorer: values from the contact indices, the batch sizes it was given."""
-
-    def __init__(self):
-        self.batches = []
-
-    def __call__(self, tuples, floor=-np.inf):
-        self.batches.append(len(tuples))
-        values = np.sin(tuples.sum(axis=1) * 0.37)
-        return values, values > 0
-
-
 @pytest.fixture(scope="module")
 def cloud():
     return SurfaceCloud(resolve_object("box"), 300, np.random.default_rng(1))
@@ -63,27 +52,29 @@ def test_a_screened_search_hands_each_stage_its_share(cloud, clock, rounds):
     """With a screen: the screen model searches until 1 - share of the budget before the end (or
     round(share x rounds) rounds) with restarts; its 8 x population best distinct candidates are
     rescored by the chosen model, which searches on to the end (the other rounds), never restarting."""
-    options = PlanOptions(fingers=3, top=5, time_budget=2.0, screen="single", screen_share=0.6, candidates=40,
-                          population=4, rounds=rounds)
-    search, score, screen = StubSearch(cloud), CountingScore(), CountingScore()
+    options = PlanOptions(fingers=3, top=5, screen="single", screen_share=0.6, candidates=40, population=4,
+                          rounds=rounds)  # the default budget: only read, never waited for
+    search, score, screen = StubSearch(cloud), RecordingScore(), RecordingScore()
     planning._run_search(options, search, score, screen, 5.0, 0.5)
-    end = 5.0 + 2.0 - planning._FINAL_SECONDS - 0.5
+    budget = options.time_budget
+    end = 5.0 + budget - planning._FINAL_SECONDS - 0.5
     first, second = search.runs
-    assert first == dict(score=screen, rows=40, deadline=pytest.approx(end - 0.4 * 2.0, abs=1e-15), patience=40,
+    assert first == dict(score=screen, rows=40, deadline=pytest.approx(end - 0.4 * budget, abs=1e-15), patience=40,
                          candidates=40, hall=20, restart_cost=0.25, rounds=None if rounds is None else 6)
     assert second == dict(score=score, rows=32, deadline=end, patience=None, candidates=40, hall=20,
                           restart_cost=0.0, rounds=None if rounds is None else 4)
-    assert screen.batches == [40] and score.batches == [32]
+    assert [rows for rows, _ in screen.calls] == [40] and [rows for rows, _ in score.calls] == [32]
 
 
 @pytest.mark.parametrize("rounds", [None, 10])
 def test_an_unscreened_search_runs_once_to_the_end(cloud, clock, rounds):
-    options = PlanOptions(fingers=3, top=2, time_budget=1.5, candidates=40, population=4, rounds=rounds, patience=7)
-    search, score = StubSearch(cloud), CountingScore()
+    options = PlanOptions(fingers=3, top=2, candidates=40, population=4, rounds=rounds, patience=7)
+    search, score = StubSearch(cloud), RecordingScore()
     planning._run_search(options, search, score, score, 5.0)  # no reserve: the search ends _FINAL_SECONDS early
-    assert search.runs == [dict(score=score, rows=40, deadline=5.0 + 1.5 - planning._FINAL_SECONDS, patience=7,
-                                candidates=40, hall=8, restart_cost=0.25, rounds=rounds)]
-    assert score.batches == [40]
+    end = 5.0 + options.time_budget - planning._FINAL_SECONDS
+    assert search.runs == [dict(score=score, rows=40, deadline=end, patience=7, candidates=40, hall=8,
+                                restart_cost=0.25, rounds=rounds)]
+    assert [rows for rows, _ in score.calls] == [40]
 
 
 def _scored(cloud, cone="paper"):

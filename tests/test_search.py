@@ -96,12 +96,26 @@ def test_niches_skip_near_copies_like_a_greedy_brute_force():
 # ------------------------------------------------------------------ balanced and the initial candidates
 
 
+def _antipodal_sphere(couples, rng):
+    """Unit points (2 couples, 3): p_i and p_{i + couples} = -p_i, random directions."""
+    half = rng.normal(size=(couples, 3))
+    half /= np.linalg.norm(half, axis=1, keepdims=True)
+    return np.concatenate([half, -half])
+
+
+def test_antipodal_partners_draw_every_point_with_its_partner():
+    """20 antipodal couples on a sphere (normals to its centre), friction 0.05: every point is drawn,
+    and only with its partner."""
+    points = _antipodal_sphere(10, np.random.default_rng(1))
+    pairs = antipodal_partners(_cloud(points, -points), 0.05, 20_000, np.random.default_rng(0))
+    assert set(pairs.ravel().tolist()) == set(range(20)) and np.all(np.abs(pairs[:, 0] - pairs[:, 1]) == 10)
+
+
 def test_balanced_contact_is_the_exact_antipode_where_one_cancels():
     """Points ±p on a sphere about the origin: a contact's unit wrench [n, 0] is cancelled exactly by
     its antipode's, so even an approximate nearest neighbour must return the antipode."""
     rng = np.random.default_rng(2)
-    half = rng.normal(size=(50, 3))
-    points = np.concatenate([half, -half]) / np.linalg.norm(np.concatenate([half, -half]), axis=1, keepdims=True)
+    points = _antipodal_sphere(50, rng)
     normals = -points
     cloud = _cloud(points, normals, np.concatenate([normals, np.zeros((100, 3))], axis=1))
     tuples = np.stack([np.arange(100), rng.integers(0, 100, size=100)], axis=1)
@@ -115,8 +129,9 @@ def test_balanced_contact_is_the_exact_antipode_where_one_cancels():
 def _balance_ratio(cloud, tuples, column):
     """How far the wrench at ``column`` is from cancelling the others', over the best any cloud point
     does (brute force; 1: the nearest)."""
-    others = cloud.wrenches[tuples].sum(axis=1) - cloud.wrenches[tuples[np.arange(len(tuples)), column]]
-    got = np.linalg.norm(cloud.wrenches[tuples[np.arange(len(tuples)), column]] + others, axis=1)
+    chosen = cloud.wrenches[tuples[np.arange(len(tuples)), column]]
+    others = cloud.wrenches[tuples].sum(axis=1) - chosen
+    got = np.linalg.norm(chosen + others, axis=1)
     best = np.linalg.norm(cloud.wrenches[None] + others[:, None], axis=2).min(axis=1)
     return got / np.maximum(best, 1e-300)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ellipgrasp import Grasp
-from ellipgrasp.wrench import contact_wrenches, grasp_maps, skew, wrench_dimension
+from ellipgrasp.wrench import contact_wrenches, grasp_maps, skew, torsion_wrenches, wrench_dimension
 
 
 def test_skew_is_cross_product():
@@ -55,8 +55,6 @@ def test_contact_wrenches_in_force_space_are_the_forces():
 def test_torsion_wrenches_are_the_scaled_normals_in_spatial_wrench_space_only():
     """[0, gamma n] per contact by default (spatial wrench space); zero in force space and in the
     plane, where a contact has no torsion."""
-    from ellipgrasp.wrench import torsion_wrenches
-
     normals = np.array([[[0.0, 0.0, 1.0], [0.6, 0.8, 0.0]]])
     spatial = Grasp(np.zeros((1, 2, 3)), normals, 0.5, torque_scale=2.0)
     expected = np.concatenate([np.zeros((1, 2, 3)), 2.0 * normals], axis=-1)
