@@ -3,9 +3,11 @@
 the mutated function; a mutant no test notices "survives". Prints the kill rate per module and the
 survivors, and writes them to ``build/mutation/report.md``.
 
-mutmut runs in a copy of the project (``build/mutation``), so the working tree is never touched; its
-results are kept there, and a second run tests only mutants without a result (``--fresh`` starts
-over). Numba-compiled functions (decorated with ``@njit``) are not mutated: mutmut leaves decorated
+mutmut runs in a copy of the project (``build/mutation``), so the working tree is never touched. Its
+results are kept there and, after every run, in ``benchmarks/mutation_results.tsv`` (committed: a new
+checkout has no ``build/``), with each function's mutmut hash; a run first puts the recorded results
+back for the functions whose hash is unchanged, so it tests only mutants without a result
+(``--fresh`` starts over). Numba-compiled functions (decorated with ``@njit``) are not mutated: mutmut leaves decorated
 functions alone, and a kernel mutant would need its own compilation (minutes); the kernels are held to
 the numpy reference by tests/test_kernels.py and benchmarks/verify_kernels.py instead.
 
@@ -48,6 +50,10 @@ TESTS = ["tests", "--ignore=tests/test_docs.py", "--ignore=tests/test_layout.py"
 #: Survivors explained (equivalent, or why a test is not worth having): lines
 #: ``function: numbers | kind | reason``; the report counts them per module and lists the rest.
 EXPLAINED = ROOT / "benchmarks" / "mutation_survivors.txt"
+
+#: The results of every run so far: ``path<TAB>function<TAB>mutmut's hash of it<TAB>exit codes``, the
+#: codes of its mutants 1, 2, ... comma-separated (empty: not run).
+RECORD = ROOT / "benchmarks" / "mutation_results.tsv"
 
 #: Kinds of explanation that say no input tells the mutant apart (left out of the score).
 EQUIVALENT_KINDS = ("equivalent", "restated default", "import time")
@@ -102,6 +108,76 @@ def prepare(fresh: bool) -> None:
         shutil.rmtree(WORK / "mutants" / cache)
         if (ROOT / cache).is_dir():
             shutil.copytree(ROOT / cache, WORK / "mutants" / cache)
+    if not fresh:
+        restore_record()
+
+
+def _mutant_prefix(path: str) -> str:
+    """mutmut's name of a source file's module in its mutants' names: ``src/pkg/__init__.py`` -> ``pkg``."""
+    return (path.removeprefix("src/").removesuffix(".py").replace("/", ".") + ".").replace(".__init__.", ".")
+
+
+def read_record(path: Path | None = None) -> dict[str, dict[str, tuple[str, list[int | None]]]]:
+    """source path -> {function: (hash, exit codes of its mutants 1..N)} from :data:`RECORD`."""
+    record: dict[str, dict[str, tuple[str, list[int | None]]]] = collections.defaultdict(dict)
+    path = RECORD if path is None else path
+    for line in path.read_text(encoding="utf-8").splitlines() if path.exists() else []:
+        if line and not line.startswith("#"):
+            source, function, digest, codes = line.split("\t")
+            record[source][function] = (digest, [int(code) if code else None for code in codes.split(",")])
+    return record
+
+
+def _metas() -> dict[str, Path]:
+    """source path -> mutmut's record of it in the copy (``mutants/src/...py.meta``)."""
+    return {str(meta.relative_to(WORK / "mutants")).removesuffix(".meta"): meta
+            for meta in sorted((WORK / "mutants").rglob("*.py.meta"))}
+
+
+def save_record() -> None:
+    """Writes the copy's results into :data:`RECORD`: a function's results as the copy has them, with
+    the recorded ones of the mutants the copy has not run where its hash is unchanged; the recorded
+    files the copy lacks are kept."""
+    record = read_record()
+    for source, meta in _metas().items():
+        data, prefix = json.loads(meta.read_text()), _mutant_prefix(source)
+        codes: dict[str, dict[int, int | None]] = collections.defaultdict(dict)
+        for name, code in data["exit_code_by_key"].items():
+            function, _, number = name.removeprefix(prefix).rpartition("__mutmut_")
+            codes[function][int(number)] = code
+        kept = record.get(source, {})
+        record[source] = {}
+        for function, found in sorted(codes.items()):
+            digest, recorded = data["hash_by_function_name"][function], kept.get(function, ("", []))
+            if recorded[0] == digest:  # the same function: a result either side counts
+                found = {n: recorded[1][n - 1] if code is None and n <= len(recorded[1]) else code
+                         for n, code in found.items()}
+            record[source][function] = (digest, [found.get(n) for n in range(1, max(found) + 1)])
+    lines = ["# python benchmarks/mutate.py: source\tfunction\tmutmut's hash\texit codes of mutants 1..N (empty: not run)"]
+    lines += [f"{source}\t{function}\t{digest}\t" + ",".join("" if code is None else str(code) for code in codes)
+              for source, functions in sorted(record.items()) for function, (digest, codes) in functions.items()]
+    RECORD.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def restore_record() -> None:
+    """Puts the recorded results into the copy's records where the copy has none, for the functions
+    whose hash the copy shares (mutmut drops a function's results when its hash changes)."""
+    metas = _metas()
+    for source, functions in read_record().items():
+        meta = metas.get(source, WORK / "mutants" / (source + ".meta"))
+        data = json.loads(meta.read_text()) if meta.exists() else {
+            "exit_code_by_key": {}, "hash_by_function_name": {},
+            "type_check_error_by_key": {}, "durations_by_key": {}, "estimated_durations_by_key": {}}
+        hashes, prefix = data["hash_by_function_name"], _mutant_prefix(source)
+        for function, (digest, codes) in functions.items():
+            if hashes.setdefault(function, digest) != digest:
+                continue
+            for number, code in enumerate(codes, 1):
+                name = f"{prefix}{function}__mutmut_{number}"
+                if data["exit_code_by_key"].get(name) is None:
+                    data["exit_code_by_key"][name] = code
+        meta.parent.mkdir(parents=True, exist_ok=True)
+        meta.write_text(json.dumps(data, indent=4))
 
 
 def run(patterns: list[str], minutes: float | None) -> None:
@@ -121,13 +197,13 @@ def run(patterns: list[str], minutes: float | None) -> None:
 
 
 def results() -> dict[str, dict[str, str]]:
-    """module -> {mutant name: status}, from mutmut's per-file records (mutants/**/*.py.meta)."""
+    """module -> {mutant name: status}, from :data:`RECORD`."""
     table: dict[str, dict[str, str]] = collections.defaultdict(dict)
-    for meta in sorted((WORK / "mutants").rglob("*.py.meta")):
-        module = str(meta.relative_to(WORK / "mutants" / "src")).removesuffix(".py.meta").replace("/", ".")
-        codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
-        for name, code in codes.items():
-            table[module][name] = _status(code)
+    for source, functions in read_record().items():
+        module, prefix = source.removeprefix("src/").removesuffix(".py").replace("/", "."), _mutant_prefix(source)
+        for function, (_, codes) in functions.items():
+            for number, code in enumerate(codes, 1):
+                table[module][f"{prefix}{function}__mutmut_{number}"] = _status(code)
     return table
 
 
@@ -224,6 +300,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="run again the mutants stopped for time so far (those the patterns match)")
     parser.add_argument("--report-only", action="store_true", help="print the report of the results so far")
     args = parser.parse_args(argv)
+    if (WORK / "mutants").is_dir():
+        save_record()  # a run stopped without the script (killed) left its results in the copy only
     if not args.report_only:
         patterns = _selection(args.patterns, args.survivors, args.and_unrun, args.timeouts)
         if (args.survivors or args.timeouts or args.patterns) and not patterns:  # an empty list runs every mutant
@@ -232,6 +310,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             prepare(args.fresh)
             run(patterns, args.minutes)
+            save_record()
     text = report(results())
     (WORK / "report.md").write_text(text)
     print(text)

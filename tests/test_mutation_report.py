@@ -1,6 +1,7 @@
 """benchmarks/mutate.py's report: kill rate, explained survivors and score, on a table made by hand."""
 
 import importlib.util
+import json
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,3 +69,41 @@ def test_patterns_name_only_the_mutants_without_a_result(monkeypatch, tmp_path):
     assert sorted(mutate._selection(["pkg.b.*"], True, timeouts=True)) == ["pkg.b.x_h__mutmut_2", "pkg.b.x_h__mutmut_3"]
     assert sorted(mutate._selection(["pkg.b.*"], False, also_unrun=True, timeouts=True)) == [
         "pkg.b.x_h__mutmut_1", "pkg.b.x_h__mutmut_3"]
+
+
+def _meta(codes: dict[str, int | None], hashes: dict[str, str]) -> str:
+    return json.dumps({"exit_code_by_key": codes, "hash_by_function_name": hashes, "type_check_error_by_key": {},
+                       "durations_by_key": {}, "estimated_durations_by_key": {}})
+
+
+def test_results_are_recorded_and_put_back_where_a_function_is_unchanged(tmp_path, monkeypatch):
+    """A new checkout has no build/: the record keeps each function's results with its hash. Saved,
+    the copy's results go in, and recorded ones fill the mutants the copy has not run where the hash
+    is the same; put back into a new copy, only the functions whose hash is unchanged get theirs,
+    and a package's __init__ is named as mutmut names it."""
+    mutate = _mutate_module()
+    monkeypatch.setattr(mutate, "WORK", tmp_path / "work")
+    monkeypatch.setattr(mutate, "RECORD", tmp_path / "record.tsv")
+    meta = tmp_path / "work" / "mutants" / "src" / "pkg" / "mod.py.meta"
+    meta.parent.mkdir(parents=True)
+    meta.write_text(_meta({"pkg.mod.x_f__mutmut_1": 1, "pkg.mod.x_f__mutmut_2": None, "pkg.mod.x_f__mutmut_3": 0,
+                           "pkg.mod.x_g__mutmut_1": None}, {"x_f": "aa", "x_g": "bb"}))
+    init = meta.with_name("__init__.py.meta")
+    init.write_text(_meta({"pkg.x_h__mutmut_1": 36}, {"x_h": "cc"}))
+    mutate.RECORD.write_text("src/pkg/mod.py\tx_f\taa\t,1,,\nsrc/pkg/mod.py\tx_g\tbx\t0\nsrc/old.py\tx_k\tdd\t1\n")
+    mutate.save_record()
+    assert mutate.RECORD.read_text().splitlines()[1:] == [
+        "src/old.py\tx_k\tdd\t1", "src/pkg/__init__.py\tx_h\tcc\t36", "src/pkg/mod.py\tx_f\taa\t1,1,0",
+        "src/pkg/mod.py\tx_g\tbb\t"]
+    table = mutate.results()
+    assert table["pkg.__init__"] == {"pkg.x_h__mutmut_1": "timeout"}
+    assert table["pkg.mod"]["pkg.mod.x_f__mutmut_3"] == "survived" and table["pkg.mod"]["pkg.mod.x_g__mutmut_1"] == "not run"
+    meta.write_text(_meta({"pkg.mod.x_f__mutmut_1": None, "pkg.mod.x_g__mutmut_1": None}, {"x_f": "zz", "x_g": "bb"}))
+    init.unlink()
+    mutate.RECORD.write_text(mutate.RECORD.read_text().replace("\tbb\t\n", "\tbb\t1\n"))
+    mutate.restore_record()
+    assert json.loads(meta.read_text())["exit_code_by_key"] == {"pkg.mod.x_f__mutmut_1": None, "pkg.mod.x_g__mutmut_1": 1}
+    restored = json.loads(init.read_text())
+    assert restored["exit_code_by_key"] == {"pkg.x_h__mutmut_1": 36} and restored["hash_by_function_name"] == {"x_h": "cc"}
+    assert json.loads((tmp_path / "work" / "mutants" / "src" / "old.py.meta").read_text())["exit_code_by_key"] == {
+        "old.x_k__mutmut_1": 1}

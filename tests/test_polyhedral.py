@@ -31,6 +31,33 @@ def test_square_hull_epsilon():
     assert hull_epsilon(square + [1.5, 0.0]) == pytest.approx(-0.5)
 
 
+def test_hull_distance_below_the_size_relative_tolerance_is_zero():
+    """A square of half-side 1e6 whose edge passes 1e-4 from the origin: 1e-4 is below 1e-9 x its
+    size (2.2e-3), so the distance reads 0; at half-side 1 the same offset is kept."""
+    square = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
+    big = 1e6 * square + [1e6 - 1e-4, 0.0]
+    assert hull_epsilon(big) == 0.0
+    assert hull_epsilon(square + [1.0 - 1e-4, 0.0]) == pytest.approx(1e-4, rel=1e-6)
+
+
+def test_facets_are_checked_against_every_point_to_a_size_relative_tolerance(monkeypatch):
+    """The unit square's four edges (outward normal, offset) against points 100 x farther out: a point
+    5e-8 beyond an edge passes (tolerance 1e-9 x 100), one 2e-7 beyond fails, and so does one
+    0.5 beyond; above SUPPORT_CHECK_PAIRS pairs the check is skipped (True)."""
+    from ellipgrasp.methods import polyhedral
+
+    equations = np.array([[1.0, 0.0, -1.0], [-1.0, 0.0, -1.0], [0.0, 1.0, -1.0], [0.0, -1.0, -1.0]])
+    inside = np.array([[0.0, 0.0], [1.0, 1.0], [-0.5, 0.25]])
+    for beyond, expected in [(5e-8, True), (2e-7, False), (0.5, False)]:
+        points = np.vstack([inside, [1.0 + beyond, 0.0]])
+        assert polyhedral._supports_all(equations, points, 100.0) is expected
+    points = np.vstack([inside, [1.5, 0.0]])
+    monkeypatch.setattr(polyhedral, "SUPPORT_CHECK_PAIRS", 16)
+    assert polyhedral._supports_all(equations, points, 100.0) is False
+    monkeypatch.setattr(polyhedral, "SUPPORT_CHECK_PAIRS", 15)
+    assert polyhedral._supports_all(equations, points, 100.0) is True
+
+
 @pytest.mark.parametrize("norm", ["linf", "l1"])
 def test_lp_test_agrees_with_hull(norm):
     """The exact LP verdict equals epsilon > 0 on random 3- and 4-contact grasps."""
@@ -61,6 +88,19 @@ def test_lp_detects_flat_and_strictly_positive_cases():
     n, t = np.array([1.0, 0.0]), np.array([0.0, 1.0])
     triangles = [np.array([[0.0, 0.0], F * (side * n + MU * side * t), F * (side * n - MU * side * t)]) for side in (1, -1)]
     assert lp_force_closure(triangles)
+
+
+def test_lp_answers_are_scale_free_down_to_tiny_wrenches():
+    """Everything scaled by 1e-12 (forces in teranewtons, or a body a billionth the size): the square
+    still holds the origin strictly, the shifted one still does not, and the L1 distances and the ray
+    length scale with it (the LPs work on vertices divided by their largest coordinate)."""
+    from ellipgrasp.methods.polyhedral_lp import lp_ray_length
+
+    square = 1e-12 * np.array([[1.0, 1], [1, -1], [-1, 1], [-1, -1]])
+    assert lp_force_closure([square]) and not lp_force_closure([square + [2e-12, 0.0]])
+    assert l1_signed_distance([square]) == pytest.approx(1e-12, rel=1e-9)
+    assert l1_signed_distance([square + [3e-12, 0.0]]) == pytest.approx(-2e-12, rel=1e-9)
+    assert lp_ray_length([square], np.array([1.0, 0.0])) == pytest.approx(1e-12, rel=1e-9)
 
 
 def test_l1_distance_closed_forms():

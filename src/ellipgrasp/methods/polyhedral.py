@@ -139,10 +139,14 @@ def hull_epsilon(points: np.ndarray) -> float:
     return 0.0 if abs(epsilon) <= ZERO_TOLERANCE * scale else epsilon
 
 
+#: Point-facet pairs above which a hull's facets are not checked against its points (memory: 8 bytes each).
+SUPPORT_CHECK_PAIRS = 50_000_000
+
+
 def _supports_all(equations: np.ndarray, points: np.ndarray, scale: float) -> bool:
     """Whether every facet hyperplane has every point on its inner side (to 1e-9 x scale): a hull
-    that merged facets too widely fails this. Skipped (True) above 5e7 point-facet pairs."""
-    if len(equations) * len(points) > 50_000_000:
+    that merged facets too widely fails this. Skipped (True) above SUPPORT_CHECK_PAIRS point-facet pairs."""
+    if len(equations) * len(points) > SUPPORT_CHECK_PAIRS:
         return True
     violation = points @ equations[:, :-1].T + equations[:, -1]
     return bool(np.max(violation) <= 1e-9 * scale)
