@@ -196,14 +196,34 @@ def run(patterns: list[str], minutes: float | None) -> None:
             os.killpg(process.pid, signal.SIGKILL)
 
 
+def edited(record: dict[str, dict[str, tuple[str, list[int | None]]]]) -> set[tuple[str, str]]:
+    """(source, function) of the functions whose source is not what their results were recorded for
+    (mutmut's hash of them differs, or they are not in the record): their mutants are renumbered
+    and rerun at the next run. Empty without mutmut (its hash is its own)."""
+    try:
+        from mutmut.mutation.file_mutation import compute_function_hashes
+    except ImportError:
+        return set()
+    found = set()
+    for source, functions in record.items():
+        path = ROOT / source
+        current = compute_function_hashes(path.read_text(encoding="utf-8")) if path.exists() else {}
+        found |= {(source, function) for function, digest in current.items()
+                  if function not in functions or functions[function][0] != digest}
+    return found
+
+
 def results() -> dict[str, dict[str, str]]:
-    """module -> {mutant name: status}, from :data:`RECORD`."""
+    """module -> {mutant name: status}, from :data:`RECORD`; the mutants of functions edited since
+    their results were recorded count as not run."""
     table: dict[str, dict[str, str]] = collections.defaultdict(dict)
-    for source, functions in read_record().items():
+    record = read_record()
+    stale = edited(record)
+    for source, functions in record.items():
         module, prefix = source.removeprefix("src/").removesuffix(".py").replace("/", "."), _mutant_prefix(source)
         for function, (_, codes) in functions.items():
             for number, code in enumerate(codes, 1):
-                table[module][f"{prefix}{function}__mutmut_{number}"] = _status(code)
+                table[module][f"{prefix}{function}__mutmut_{number}"] = _status(None if (source, function) in stale else code)
     return table
 
 
@@ -270,8 +290,8 @@ def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False, t
     patterns become the names of the mutants they match that have no result yet (the survivors so far
     that benchmarks/mutation_survivors.txt does not explain, with ``survivors``; both with
     ``also_unrun``; the mutants stopped for time, with ``timeouts``, alone or besides those). Patterns
-    that match no recorded mutant (a first run) go to mutmut as they are; mutants of functions edited
-    since the last run are named at the run after their generation."""
+    that match no recorded mutant (a first run) go to mutmut as they are; the functions edited since
+    their results were recorded go as ``function__mutmut_*`` where mutants without a result are wanted."""
     if not patterns and not survivors and not timeouts:
         return []  # mutmut itself runs only the mutants without a result
     missed = ("survived", "no tests", "suspicious")
@@ -283,7 +303,12 @@ def _selection(patterns: list[str], survivors: bool, also_unrun: bool = False, t
     if not matched and not (survivors or timeouts):
         return list(patterns)
     known = explained()  # a survivor explained away runs every test that reaches it again: minutes each
-    return [name for name, status in matched.items() if status in wanted and not (status in missed and name in known)]
+    names = [name for name, status in matched.items() if status in wanted and not (status in missed and name in known)]
+    if "not run" in wanted:  # an edited function's mutants are numbered anew: all of them, by a pattern
+        names += sorted(name for source, function in edited(read_record())
+                        if (name := f"{_mutant_prefix(source)}{function}__mutmut_*")
+                        and (not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)))
+    return names
 
 
 def main(argv: list[str] | None = None) -> int:

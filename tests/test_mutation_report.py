@@ -4,6 +4,8 @@ import importlib.util
 import json
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -47,6 +49,7 @@ def test_patterns_name_only_the_mutants_without_a_result(monkeypatch, tmp_path):
              "pkg.b": {"pkg.b.x_h__mutmut_1": "not run", "pkg.b.x_h__mutmut_2": "no tests"}}
     monkeypatch.setattr(mutate, "results", lambda: table)
     monkeypatch.setattr(mutate, "EXPLAINED", tmp_path / "none.txt")
+    monkeypatch.setattr(mutate, "edited", lambda record: set())
     assert mutate._selection(["pkg.a.x_f*"], False) == ["pkg.a.x_f__mutmut_2"]
     assert sorted(mutate._selection(["pkg.a.*", "pkg.b.*"], False)) == [
         "pkg.a.x_f__mutmut_2", "pkg.a.x_g__mutmut_1", "pkg.b.x_h__mutmut_1"]
@@ -69,6 +72,11 @@ def test_patterns_name_only_the_mutants_without_a_result(monkeypatch, tmp_path):
     assert sorted(mutate._selection(["pkg.b.*"], True, timeouts=True)) == ["pkg.b.x_h__mutmut_2", "pkg.b.x_h__mutmut_3"]
     assert sorted(mutate._selection(["pkg.b.*"], False, also_unrun=True, timeouts=True)) == [
         "pkg.b.x_h__mutmut_1", "pkg.b.x_h__mutmut_3"]
+
+    monkeypatch.setattr(mutate, "edited", lambda record: {("src/pkg/a.py", "x_k"), ("src/pkg/b.py", "x_h")})
+    assert mutate._selection(["pkg.a.*"], False) == ["pkg.a.x_g__mutmut_1", "pkg.a.x_k__mutmut_*"]  # all of an edited one
+    assert mutate._selection([], True) == ["pkg.b.x_h__mutmut_2"]  # survivors alone: not the edited ones
+    assert sorted(mutate._selection([], False, timeouts=True)) == ["pkg.b.x_h__mutmut_3"]
 
 
 def _meta(codes: dict[str, int | None], hashes: dict[str, str]) -> str:
@@ -107,3 +115,23 @@ def test_results_are_recorded_and_put_back_where_a_function_is_unchanged(tmp_pat
     assert restored["exit_code_by_key"] == {"pkg.x_h__mutmut_1": 36} and restored["hash_by_function_name"] == {"x_h": "cc"}
     assert json.loads((tmp_path / "work" / "mutants" / "src" / "old.py.meta").read_text())["exit_code_by_key"] == {
         "old.x_k__mutmut_1": 1}
+
+
+
+def test_functions_edited_since_their_results_count_as_not_run(tmp_path, monkeypatch):
+    """mutmut hashes a function's syntax tree: a function whose hash differs from the recorded one, or
+    that the record lacks, is edited; a comment or a blank line does not change it."""
+    hashes = pytest.importorskip("mutmut.mutation.file_mutation").compute_function_hashes
+    mutate = _mutate_module()
+    monkeypatch.setattr(mutate, "ROOT", tmp_path)
+    monkeypatch.setattr(mutate, "RECORD", tmp_path / "record.tsv")
+    source = tmp_path / "src" / "pkg" / "mod.py"
+    source.parent.mkdir(parents=True)
+    source.write_text("def f(x):\n    return x + 1\n\n\ndef g(x):\n    return x * 2\n")
+    digest = hashes(source.read_text())
+    mutate.RECORD.write_text(f"src/pkg/mod.py\tx_f\t{digest['x_f']}\t1,0\nsrc/pkg/mod.py\tx_g\t{digest['x_g']}\t1\n")
+    assert mutate.edited(mutate.read_record()) == set()
+    source.write_text("def f(x):  # one more\n    return x + 1\n\n\ndef g(x):\n    return x * 3\n\n\ndef h():\n    pass\n")
+    assert mutate.edited(mutate.read_record()) == {("src/pkg/mod.py", "x_g"), ("src/pkg/mod.py", "x_h")}
+    assert mutate.results()["pkg.mod"] == {"pkg.mod.x_f__mutmut_1": "killed", "pkg.mod.x_f__mutmut_2": "survived",
+                                           "pkg.mod.x_g__mutmut_1": "not run"}

@@ -240,7 +240,8 @@ def test_a_reach_that_leaves_too_few_points_names_itself():
 
 
 def test_planner_options_are_checked_once_and_named():
-    """PlanOptions refuses bad values with the option's name; an unknown setting is named too."""
+    """PlanOptions refuses bad values with the option's name; an unknown setting is named too, with the
+    options (PlanOptions' fields, in order)."""
     from ellipgrasp.mesh import PlanOptions
 
     obj = resolve_object("icosphere")
@@ -248,7 +249,7 @@ def test_planner_options_are_checked_once_and_named():
         PlanOptions(fingers=1)
     with pytest.raises(ValueError, match="screen_share"):
         plan_grasps(obj, screen_share=0.0)
-    with pytest.raises(ValueError, match="'finger' is not a planner option"):
+    with pytest.raises(ValueError, match="'finger' is not a planner option; expected some of fingers, top, time_budget,"):
         plan_grasps(obj, finger=3)
     options = PlanOptions(fingers=3, rounds=2, check=False, top=1)
     assert plan_grasps(obj, options).settings["fingers"] == 3

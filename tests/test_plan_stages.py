@@ -123,3 +123,85 @@ def test_picks_by_exact_epsilon_return_it_and_none_where_no_candidate_is_finite(
     np.testing.assert_allclose(ranked, objective_values(scorer.grasps(tuples[picked]), "exact"), rtol=1e-9)
     picked, ranked = planning._pick(options, scorer, tuples, np.full(len(tuples), -np.inf), 8, 0.02)
     assert len(picked) == 0 and ranked is None
+
+
+class Calls:
+    """Records each call's arguments, then hands them to ``then`` (the real collaborator, or a stub)."""
+
+    def __init__(self, then):
+        self.then, self.calls = then, []
+
+    def __call__(self, *args, **kwargs):
+        self.calls.append((args, kwargs))
+        return self.then(*args, **kwargs)
+
+
+@pytest.mark.parametrize("ranked, check", [(None, True), (np.array([0.25, 0.5]), False)])
+def test_the_planner_hands_each_stage_its_options(monkeypatch, ranked, check):
+    """plan_grasps' wiring, its stages recorded: an explicit min_distance and reach (in units of the
+    largest extent) reach the cloud, the scorers, the search and the picks; the screen scorer gets
+    the screen model with the friction and force bound; the search gets the clock's reading after the
+    kernels load and a reserve of 1.5 x (objective seconds x rerank + exact seconds x top), here
+    1.5 x (0.02 x 8 + 0.004 x 2) with rerank cut to 8 (half the 0.5 s budget at 1.5 x 0.02 s); the
+    picks get that rerank count; the final ellipsoid values use the planner's cone; the exact epsilons
+    come from the picks where they give them (the exact method is not run again), else from it; the
+    polyhedral check runs only when asked, and its epsilons are listed as floats. Its clock ticks a
+    second a reading: the search's time and the check's are 1 s each (0 without a check)."""
+    obj = resolve_object("box")
+    extent = float(np.max(obj.mesh.extents))
+    readings = iter(np.arange(100.0, 120.0))
+    monkeypatch.setattr(planning, "time", types.SimpleNamespace(perf_counter=lambda: next(readings)))
+    loads = Calls(lambda *args: (0.02, 0.004))
+    clouds, scorers, searches = Calls(SurfaceCloud), Calls(Scorer), Calls(planning.Search)
+    partners = Calls(planning.antipodal_partners)
+    tuples = np.array([[0, 1, 2], [3, 4, 5], [6, 7, 8]])
+    run_search = Calls(lambda *args: (tuples, np.array([3.0, 2.0, 1.0])))
+    pick = Calls(lambda *args: (np.array([1, 0]), ranked))
+    ellipsoid, exact = Calls(planning.evaluate_ellipsoid), Calls(planning.evaluate_exact)
+    polyhedral = Calls(lambda grasps, sides: types.SimpleNamespace(quality=np.array([0.125, 0.0625])[:grasps.size]))
+    for name, stub in [("evaluate_polyhedral", polyhedral), ("_load_kernels", loads), ("SurfaceCloud", clouds),
+                       ("Scorer", scorers), ("Search", searches),
+                       ("antipodal_partners", partners), ("_run_search", run_search), ("_pick", pick),
+                       ("evaluate_ellipsoid", ellipsoid), ("evaluate_exact", exact)]:
+        monkeypatch.setattr(planning, name, stub)
+    options = PlanOptions(fingers=3, top=2, cone="single", screen="paper", friction=0.7, max_force=4.0,
+                          min_distance=0.3, reach=0.4, cloud_size=200, check=check, seed=5, sides=6)
+    result = planning.plan_grasps(obj, options)
+    assert loads.calls == [((3, ["single", "paper"], "refined"), {})]
+    (cloud_args, _), = clouds.calls
+    assert cloud_args[0] is obj and cloud_args[1] == 200 and cloud_args[3] == pytest.approx(0.4 * extent, rel=1e-15)
+    cloud = partners.calls[0][0][0]
+    assert partners.calls[0][0][1] == 0.7
+    assert [args for args, _ in scorers.calls] == [(obj, cloud, 0.7, 4.0, "single", 0.3), (obj, cloud, 0.7, 4.0, "paper", 0.3)]
+    assert searches.calls[0][0][-1] == 0.3 and searches.calls[0][0][3] == extent
+    (search_args, _), = run_search.calls
+    assert search_args[4] == 101.0 and search_args[5] == pytest.approx(1.5 * (0.02 * 8 + 0.004 * 2), rel=1e-12)
+    assert search_args[3] is not search_args[2]  # the screen scorer is its own
+    (pick_args, _), = pick.calls
+    assert pick_args[4] == 8 and pick_args[5] == 0.3
+    assert all(args[1] == "single" for args, _ in ellipsoid.calls)
+    assert len(exact.calls) == (ranked is None)
+    chosen = Scorer(obj, cloud, 0.7, 4.0, "single", 0.3).grasps(tuples[[1, 0]])
+    expected = ranked if ranked is not None else exact.then(chosen).quality
+    assert sorted(g.exact_epsilon for g in result.grasps) == pytest.approx(sorted(expected), rel=1e-12)
+    assert [g.polyhedral_epsilon for g in result.grasps] == ([0.125, 0.0625] if check else [None, None])
+    assert all(type(g.polyhedral_epsilon) is float for g in result.grasps if check)
+    assert [kwargs for _, kwargs in polyhedral.calls] == ([{"sides": 6}] if check else [])
+    assert (result.seconds, result.check_seconds) == (1.0, 1.0 if check else 0.0)
+    assert result.settings == {"fingers": 3, "top": 2, "time_budget": 0.5, "friction": 0.7, "max_force": 4.0,
+                               "cone": "single", "seed": 5, "min_distance": 0.3, "reach": 0.4, "cloud_size": len(cloud),
+                               "sides": 6, "screen": "paper", "restarts": 0, "kernel_load_seconds": 1.0,
+                               "objective": "refined", "rerank": 8, "fixed_rounds": None}
+
+
+def test_the_planner_needs_more_surface_points_than_fingers(monkeypatch):
+    """A cloud of exactly ``fingers`` points (one possible set) is refused, naming the reach."""
+    obj = resolve_object("box")
+    three = SurfaceCloud(obj, 200, np.random.default_rng(0))
+    keep = np.array([0, 50, 120])
+    three.points, three.normals = three.points[keep], three.normals[keep]
+    monkeypatch.setattr(planning, "SurfaceCloud", lambda *args: three)
+    monkeypatch.setattr(planning, "_load_kernels", lambda *args: (0.0, 0.0))
+    assert len(three) == 3
+    with pytest.raises(ValueError, match="reach 0.1 leaves 3 surface points"):
+        planning.plan_grasps(obj, fingers=3, reach=0.1, rounds=1)

@@ -240,7 +240,7 @@ def plan_grasps(obj: MeshObject, options: PlanOptions | None = None, **settings:
     chosen, final, exact = chosen[order], final[order], exact[order]
     seconds = time.perf_counter() - start
     check_start = time.perf_counter()
-    epsilons = (list(np.asarray(evaluate_polyhedral(chosen, sides=opts.sides).quality, dtype=float)) if opts.check
+    epsilons = ([float(e) for e in evaluate_polyhedral(chosen, sides=opts.sides).quality] if opts.check
                 else [None] * len(picked))
     check_seconds = time.perf_counter() - check_start if opts.check else 0.0
     planned = [PlannedGrasp(chosen[k], bool(final.force_closure[k]), float(final.quality[k]), epsilons[k],
