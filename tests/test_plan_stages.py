@@ -15,12 +15,23 @@ from ellipgrasp.mesh.objectives import objective_values
 from ellipgrasp.mesh.planning import PlanOptions
 from ellipgrasp.mesh.search import Scorer, distinct, niches
 
+_COUNTS = {"seed": 0, "fingers": 2, "top": 1, "cloud_size": 4, "candidates": 3, "population": 1, "children": 1,
+           "fresh_candidates": 3, "patience": 1, "rounds": 1, "rerank": 1}
+
 
 def test_options_keep_their_checked_forms_and_name_themselves():
-    options = PlanOptions(seed=np.int64(3), fingers=np.int32(4), rounds=np.int64(2))
-    assert type(options.seed) is int and type(options.fingers) is int and type(options.rounds) is int
-    with pytest.raises(ValueError, match="^fingers must be an integer >= 2; got 1"):
-        PlanOptions(fingers=1)
+    """Every count given as a numpy integer is kept as a Python int, every bound as a float, the
+    check as a bool; below its least value (fingers 2, cloud_size fingers + 1, here 4, candidates and fresh
+    candidates 3, the others 1, seed 0) each is refused by name; seed and rounds may be None."""
+    options = PlanOptions(**{name: np.int64(least + 2) for name, least in _COUNTS.items()},
+                          time_budget=np.float32(0.25), friction=np.float32(0.5), max_force=np.int64(3), check=np.bool_(False))
+    assert all(type(getattr(options, name)) is int and getattr(options, name) == least + 2
+               for name, least in _COUNTS.items())
+    assert [type(v) for v in (options.time_budget, options.friction, options.max_force, options.check)] == [float] * 3 + [bool]
+    for name, least in _COUNTS.items():
+        with pytest.raises(ValueError, match=f"^{name} must be an integer >= {least}; got {least - 1}"):
+            PlanOptions(**{"fingers": 3, name: least - 1} if name != "fingers" else {name: least - 1})
+    assert PlanOptions(seed=None).seed is None and PlanOptions(rounds=None).rounds is None
 
 
 class StubSearch:
@@ -136,8 +147,12 @@ class Calls:
         return self.then(*args, **kwargs)
 
 
-@pytest.mark.parametrize("ranked, check", [(None, True), (np.array([0.25, 0.5]), False)])
-def test_the_planner_hands_each_stage_its_options(monkeypatch, ranked, check):
+_CUSTOM = EllipsoidCone("custom", ((2.5, 2.0, 2.5),))
+
+
+@pytest.mark.parametrize("ranked, check, cone, screen", [(None, True, "single", "paper"),
+                                                         (np.array([0.25, 0.5]), False, _CUSTOM, None)])
+def test_the_planner_hands_each_stage_its_options(monkeypatch, ranked, check, cone, screen):
     """plan_grasps' wiring, its stages recorded: an explicit min_distance and reach (in units of the
     largest extent) reach the cloud, the scorers, the search and the picks; the screen scorer gets
     the screen model with the friction and force bound; the search gets the clock's reading after the
@@ -146,7 +161,9 @@ def test_the_planner_hands_each_stage_its_options(monkeypatch, ranked, check):
     picks get that rerank count; the final ellipsoid values use the planner's cone; the exact epsilons
     come from the picks where they give them (the exact method is not run again), else from it; the
     polyhedral check runs only when asked, and its epsilons are listed as floats. Its clock ticks a
-    second a reading: the search's time and the check's are 1 s each (0 without a check)."""
+    second a reading: the search's time and the check's are 1 s each (0 without a check). The grasps
+    scored are both scorers' (here 3 and 2), once where the search has no screen; a custom cone is
+    listed as "custom"."""
     obj = resolve_object("box")
     extent = float(np.max(obj.mesh.extents))
     readings = iter(np.arange(100.0, 120.0))
@@ -155,7 +172,13 @@ def test_the_planner_hands_each_stage_its_options(monkeypatch, ranked, check):
     clouds, scorers, searches = Calls(SurfaceCloud), Calls(Scorer), Calls(planning.Search)
     partners = Calls(planning.antipodal_partners)
     tuples = np.array([[0, 1, 2], [3, 4, 5], [6, 7, 8]])
-    run_search = Calls(lambda *args: (tuples, np.array([3.0, 2.0, 1.0])))
+
+    def searched(opts, search, score, screen, start, reserve):  # as if the search scored 3 and screened 2 grasps
+        score.count += 3
+        screen.count += 2
+        return tuples, np.array([3.0, 2.0, 1.0])
+
+    run_search = Calls(searched)
     pick = Calls(lambda *args: (np.array([1, 0]), ranked))
     ellipsoid, exact = Calls(planning.evaluate_ellipsoid), Calls(planning.evaluate_exact)
     polyhedral = Calls(lambda grasps, sides: types.SimpleNamespace(quality=np.array([0.125, 0.0625])[:grasps.size]))
@@ -164,24 +187,24 @@ def test_the_planner_hands_each_stage_its_options(monkeypatch, ranked, check):
                        ("antipodal_partners", partners), ("_run_search", run_search), ("_pick", pick),
                        ("evaluate_ellipsoid", ellipsoid), ("evaluate_exact", exact)]:
         monkeypatch.setattr(planning, name, stub)
-    options = PlanOptions(fingers=3, top=2, cone="single", screen="paper", friction=0.7, max_force=4.0,
+    options = PlanOptions(fingers=3, top=2, cone=cone, screen=screen, friction=0.7, max_force=4.0,
                           min_distance=0.3, reach=0.4, cloud_size=200, check=check, seed=5, sides=6)
     result = planning.plan_grasps(obj, options)
-    assert loads.calls == [((3, ["single", "paper"], "refined"), {})]
+    assert loads.calls == [((3, [cone] + [screen] * (screen is not None), "refined"), {})]
     (cloud_args, _), = clouds.calls
     assert cloud_args[0] is obj and cloud_args[1] == 200 and cloud_args[3] == pytest.approx(0.4 * extent, rel=1e-15)
     cloud = partners.calls[0][0][0]
     assert partners.calls[0][0][1] == 0.7
-    assert [args for args, _ in scorers.calls] == [(obj, cloud, 0.7, 4.0, "single", 0.3), (obj, cloud, 0.7, 4.0, "paper", 0.3)]
+    assert [args for args, _ in scorers.calls] == [(obj, cloud, 0.7, 4.0, model, 0.3) for model in (cone, screen) if model]
     assert searches.calls[0][0][-1] == 0.3 and searches.calls[0][0][3] == extent
     (search_args, _), = run_search.calls
     assert search_args[4] == 101.0 and search_args[5] == pytest.approx(1.5 * (0.02 * 8 + 0.004 * 2), rel=1e-12)
-    assert search_args[3] is not search_args[2]  # the screen scorer is its own
+    assert (search_args[3] is search_args[2]) == (screen is None)  # a screen scorer is its own
     (pick_args, _), = pick.calls
     assert pick_args[4] == 8 and pick_args[5] == 0.3
-    assert all(args[1] == "single" for args, _ in ellipsoid.calls)
+    assert ellipsoid.calls and all(args[1] is cone for args, _ in ellipsoid.calls)
     assert len(exact.calls) == (ranked is None)
-    chosen = Scorer(obj, cloud, 0.7, 4.0, "single", 0.3).grasps(tuples[[1, 0]])
+    chosen = Scorer(obj, cloud, 0.7, 4.0, cone, 0.3).grasps(tuples[[1, 0]])
     expected = ranked if ranked is not None else exact.then(chosen).quality
     assert sorted(g.exact_epsilon for g in result.grasps) == pytest.approx(sorted(expected), rel=1e-12)
     assert [g.polyhedral_epsilon for g in result.grasps] == ([0.125, 0.0625] if check else [None, None])
@@ -189,9 +212,10 @@ def test_the_planner_hands_each_stage_its_options(monkeypatch, ranked, check):
     assert [kwargs for _, kwargs in polyhedral.calls] == ([{"sides": 6}] if check else [])
     assert (result.seconds, result.check_seconds) == (1.0, 1.0 if check else 0.0)
     assert result.settings == {"fingers": 3, "top": 2, "time_budget": 0.5, "friction": 0.7, "max_force": 4.0,
-                               "cone": "single", "seed": 5, "min_distance": 0.3, "reach": 0.4, "cloud_size": len(cloud),
-                               "sides": 6, "screen": "paper", "restarts": 0, "kernel_load_seconds": 1.0,
-                               "objective": "refined", "rerank": 8, "fixed_rounds": None}
+                               "cone": "single" if screen else "custom", "seed": 5, "min_distance": 0.3, "reach": 0.4,
+                               "cloud_size": len(cloud), "sides": 6, "screen": screen, "restarts": 0,
+                               "kernel_load_seconds": 1.0, "objective": "refined", "rerank": 8, "fixed_rounds": None}
+    assert result.evaluated == 5
 
 
 def test_the_planner_needs_more_surface_points_than_fingers(monkeypatch):
@@ -205,3 +229,30 @@ def test_the_planner_needs_more_surface_points_than_fingers(monkeypatch):
     assert len(three) == 3
     with pytest.raises(ValueError, match="reach 0.1 leaves 3 surface points"):
         planning.plan_grasps(obj, fingers=3, reach=0.1, rounds=1)
+
+
+def test_an_objectives_cost_is_measured_on_the_grasps_after_one_loads_its_kernels(monkeypatch):
+    """seconds_per_grasp scores one grasp (loading the kernels), then times the batch: with the clock
+    reading 3 s and 3.5 s around it, 4 grasps cost 0.125 s each; the cone is the one given ("paper"
+    by default). stage_costs measures the objective on the first 8 grasps and, for "refined", the
+    exact method on the first 4 (else 0); an empty batch costs nothing."""
+    from ellipgrasp.mesh import objectives
+
+    calls = Calls(lambda grasps, objective, cone: np.zeros(grasps.size))
+    monkeypatch.setattr(objectives, "objective_values", calls)
+    readings = iter([3.0, 3.5, 10.0, 10.25, 20.0, 21.0, 30.0, 30.5])
+    monkeypatch.setattr(objectives, "time", types.SimpleNamespace(perf_counter=lambda: next(readings)))
+    grasps = Scorer(resolve_object("box"), SurfaceCloud(resolve_object("box"), 100, np.random.default_rng(0)),
+                    0.8, 5.0, "paper", 0.02).grasps(np.arange(30).reshape(10, 3))
+    assert objectives.seconds_per_grasp(grasps[:4], "refined", "single") == 0.125
+    assert [(g.size, objective, cone) for (g, objective, cone), _ in calls.calls] == [(1, "refined", "single"),
+                                                                                       (4, "refined", "single")]
+    calls.calls.clear()
+    assert objectives.stage_costs(grasps, "refined") == (1.0 / 8, 0.25 / 4)
+    assert [(g.size, objective, cone) for (g, objective, cone), _ in calls.calls] == [
+        (1, "exact", "paper"), (4, "exact", "paper"), (1, "refined", "paper"), (8, "refined", "paper")]
+    calls.calls.clear()
+    assert objectives.stage_costs(grasps, "exact", "single") == (0.5 / 8, 0.0)
+    assert [(g.size, objective, cone) for (g, objective, cone), _ in calls.calls] == [(1, "exact", "single"),
+                                                                                       (8, "exact", "single")]
+    assert objectives.seconds_per_grasp(grasps, "dmin") == 0.0 and objectives.stage_costs(grasps[:0], "refined") == (0.0, 0.0)
