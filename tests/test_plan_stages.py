@@ -2,6 +2,7 @@
 handed (scorer, deadline, rounds, patience, hall size, restart cost) under a clock that reads known
 values, and how the picked grasps are ranked."""
 
+import re
 import types
 
 import numpy as np
@@ -22,7 +23,8 @@ _COUNTS = {"seed": 0, "fingers": 2, "top": 1, "cloud_size": 4, "candidates": 3, 
 def test_options_keep_their_checked_forms_and_name_themselves():
     """Every count given as a numpy integer is kept as a Python int, every bound as a float, the
     check as a bool; below its least value (fingers 2, cloud_size fingers + 1, here 4, candidates and fresh
-    candidates 3, the others 1, seed 0) each is refused by name; seed and rounds may be None."""
+    candidates 3, the others 1, seed 0) each is refused by name; seed and rounds may be None. So
+    are the bounds, the check and the objective, by name; a screen share may be 1, a distance 0."""
     options = PlanOptions(**{name: np.int64(least + 2) for name, least in _COUNTS.items()},
                           time_budget=np.float32(0.25), friction=np.float32(0.5), max_force=np.int64(3), check=np.bool_(False))
     assert all(type(getattr(options, name)) is int and getattr(options, name) == least + 2
@@ -32,6 +34,15 @@ def test_options_keep_their_checked_forms_and_name_themselves():
         with pytest.raises(ValueError, match=f"^{name} must be an integer >= {least}; got {least - 1}"):
             PlanOptions(**{"fingers": 3, name: least - 1} if name != "fingers" else {name: least - 1})
     assert PlanOptions(seed=None).seed is None and PlanOptions(rounds=None).rounds is None
+    for settings, message in [({"time_budget": 0.0}, "time_budget must be a finite number of seconds > 0; got 0.0"),
+                              ({"friction": -1.0}, "friction must be a finite number > 0; got -1.0"),
+                              ({"max_force": 0}, "max_force must be a finite number > 0; got 0"),
+                              ({"check": 1}, "check must be True or False; got 1"),
+                              ({"objective": "fast"}, "objective must be one of 'dmin', 'refined', 'exact'; got 'fast'"),
+                              ({"screen_share": 1.5}, "screen_share must be in"), ({"screen_share": 0.0}, "screen_share")]:
+        with pytest.raises(ValueError, match="^" + re.escape(message)):
+            PlanOptions(**settings)
+    assert PlanOptions(screen_share=1.0).screen_share == 1.0 and PlanOptions(min_distance=0.0).min_distance == 0.0
 
 
 class StubSearch:
@@ -256,3 +267,27 @@ def test_an_objectives_cost_is_measured_on_the_grasps_after_one_loads_its_kernel
     assert [(g.size, objective, cone) for (g, objective, cone), _ in calls.calls] == [(1, "exact", "single"),
                                                                                        (8, "exact", "single")]
     assert objectives.seconds_per_grasp(grasps, "dmin") == 0.0 and objectives.stage_costs(grasps[:0], "refined") == (0.0, 0.0)
+
+
+def test_rerank_counts_fit_half_the_budget_and_keep_at_least_one():
+    """rerank grasps, or as many as half the budget holds at 1.5 x the measured cost, never fewer
+    than one: 0.25 s / 0.015 s = 16.7 -> 16; a cost above the budget still reranks one; a free
+    objective all 32."""
+    from ellipgrasp.mesh.objectives import rerank_count
+
+    assert rerank_count(32, 0.01, 0.5) == 16 and rerank_count(8, 0.01, 0.5) == 8
+    assert rerank_count(32, 10.0, 0.5) == 1 and rerank_count(32, 0.0, 0.5) == 32
+
+
+def test_refined_grasps_are_listed_by_exact_epsilon_force_closure_first_ties_as_picked():
+    """40 picks with epsilons from a set of 4 values (many ties) and a third not force closure: the
+    force-closure ones by decreasing epsilon, ties in picked order, then the others in picked order
+    (Python's sorted is stable); other objectives keep the picked order."""
+    from ellipgrasp.mesh.objectives import listing_order
+
+    rng = np.random.default_rng(4)
+    exact = rng.choice([0.1, 0.2, 0.3, 0.4], size=40)
+    closure = rng.random(40) > 1 / 3
+    expected = sorted(range(40), key=lambda k: (not closure[k], -exact[k] if closure[k] else 0.0))
+    np.testing.assert_array_equal(listing_order("refined", closure, exact), expected)
+    np.testing.assert_array_equal(listing_order("exact", closure, exact), np.arange(40))

@@ -38,6 +38,22 @@ def test_hull_distance_below_the_size_relative_tolerance_is_zero():
     big = 1e6 * square + [1e6 - 1e-4, 0.0]
     assert hull_epsilon(big) == 0.0
     assert hull_epsilon(square + [1.0 - 1e-4, 0.0]) == pytest.approx(1e-4, rel=1e-6)
+    # the size is the farthest point's distance (2.2e6 here), not a coordinate column's length over
+    # 400 interior points (about 1.4e7): an edge 5e-3 from the origin is kept
+    inside = np.random.default_rng(0).uniform(-0.9e6, 0.9e6, size=(400, 2))
+    crowded = np.vstack([1e6 * square, inside]) + [1e6 - 5e-3, 0.0]
+    assert hull_epsilon(crowded) == pytest.approx(5e-3, rel=1e-3)
+
+
+def test_a_flat_hull_off_the_origin_reads_zero():
+    """Points on the line y = 1 (a segment that misses the origin by 1) span no area: 0, not -1; so
+    does a rectangle 2e6 long and 2e-7 thick there (thinner than 1e-12 of its length). Flatness is
+    relative: at a micron's size, a rectangle 1e-13 thick (5e-8 of its length) is a solid hull,
+    1e-6 from the origin."""
+    assert hull_epsilon(np.array([[0.0, 1.0], [1.0, 1.0], [2.0, 1.0], [-3.0, 1.0]])) == 0.0
+    corners = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
+    assert hull_epsilon(corners * [1e6, 1e-7] + [0.0, 1.0]) == 0.0
+    assert hull_epsilon(corners * [1e-6, 0.5e-13] + [0.0, 1e-6]) == pytest.approx(-1e-6, rel=1e-6)
 
 
 def test_facets_are_checked_against_every_point_to_a_size_relative_tolerance(monkeypatch):
@@ -284,3 +300,22 @@ def test_polytope_distance_closed_forms(monkeypatch):
     assert polytope_distance([square + [3.0, 0.0], diamond + [0.0, 4.0]]) == pytest.approx(2 * np.sqrt(2), rel=1e-7)
     monkeypatch.setattr(_conic, "clarabel_solve", lambda P, q, A, b, cones: ("max iterations", np.zeros(len(q))))
     assert polytope_distance([square + [3.0, 0.0]]) is None
+
+
+def test_defaults_are_the_minkowski_sum_and_the_hull_limit():
+    """gws_points without a norm gives all V^m sums (the L-inf GWS): 2 contacts of 3 vertices, 9
+    points, each a sum of one vertex from each; checked_sides without ``hull`` applies the hull's
+    point limit (the LP paths pass hull=False); a planar grasp takes no sides, and says so."""
+    from ellipgrasp.methods.polyhedral import MAX_HULL_POINTS, checked_sides, gws_points
+
+    vertices = np.arange(12.0).reshape(2, 3, 2) ** 1.5
+    expected = np.array(sorted(tuple(a + b) for a in vertices[0] for b in vertices[1]))
+    np.testing.assert_allclose(np.array(sorted(map(tuple, gws_points(vertices)))), expected, rtol=1e-15)
+    g = random_grasps(1, 8, seed=0)
+    V = 6 + 1  # 6-sided pyramids without a minimum force: apex and 6 edge ends
+    assert V**8 > MAX_HULL_POINTS
+    with pytest.raises(ValueError, match="hull points per grasp"):
+        checked_sides(g, 6, "linf")
+    assert checked_sides(g, 6, "linf", hull=False) == 6
+    with pytest.raises(ValueError, match=r"^sides applies to spatial grasps only .*; got sides=6 for a planar grasp"):
+        checked_sides(planar_pair(), 6, "linf")
