@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ellipgrasp import Grasp
-from ellipgrasp.wrench import contact_wrenches, grasp_maps, skew, torsion_wrenches, wrench_dimension
+from ellipgrasp.wrench import contact_wrenches, grasp_maps, rank_deficient, skew, torsion_wrenches, wrench_dimension
 
 
 def test_skew_is_cross_product():
@@ -64,3 +64,21 @@ def test_torsion_wrenches_are_the_scaled_normals_in_spatial_wrench_space_only():
     np.testing.assert_array_equal(torsion_wrenches(planar), np.zeros((1, 2, 3)))
     with pytest.raises(ValueError, match="^space must be one of"):
         torsion_wrenches(spatial, "torque")
+
+
+def test_rank_deficiency_is_the_rank_of_the_contacts_stacked_maps():
+    """Forces at two points never make a moment about the line through them (wrench rank 5: flat);
+    three contacts not on a line span all six wrenches, three on a line do not (rank 5 again). In
+    force space any contact spans all forces. Batches of shape (2, 3) give the same per grasp."""
+    rng = np.random.default_rng(7)
+    points = rng.normal(size=(2, 3, 3, 3))
+    normals = rng.normal(size=(2, 3, 3, 3))
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    line = points.copy()
+    line[..., 2, :] = 0.3 * line[..., 0, :] + 0.7 * line[..., 1, :]  # the third contact on the first two's line
+    assert not rank_deficient(Grasp(points, normals, 0.5)).any()
+    assert rank_deficient(Grasp(line, normals, 0.5)).all()
+    assert rank_deficient(Grasp(points[..., :2, :], normals[..., :2, :], 0.5), "wrench").all()
+    assert not rank_deficient(Grasp(points[..., :2, :], normals[..., :2, :], 0.5), "force").any()
+    single = Grasp(points[0, 0], normals[0, 0], 0.5)
+    assert rank_deficient(single).shape == () and not rank_deficient(single)
