@@ -117,11 +117,10 @@ def _mutant_prefix(path: str) -> str:
     return (path.removeprefix("src/").removesuffix(".py").replace("/", ".") + ".").replace(".__init__.", ".")
 
 
-def read_record(path: Path | None = None) -> dict[str, dict[str, tuple[str, list[int | None]]]]:
+def read_record() -> dict[str, dict[str, tuple[str, list[int | None]]]]:
     """source path -> {function: (hash, exit codes of its mutants 1..N)} from :data:`RECORD`."""
     record: dict[str, dict[str, tuple[str, list[int | None]]]] = collections.defaultdict(dict)
-    path = RECORD if path is None else path
-    for line in path.read_text(encoding="utf-8").splitlines() if path.exists() else []:
+    for line in RECORD.read_text(encoding="utf-8").splitlines() if RECORD.exists() else []:
         if line and not line.startswith("#"):
             source, function, digest, codes = line.split("\t")
             record[source][function] = (digest, [int(code) if code else None for code in codes.split(",")])
