@@ -68,11 +68,16 @@ TIMEOUT_MULTIPLIER = 6.0
 #: What the tests read besides the sources and tests.
 ALSO_COPY = ["README.md", "CONTRIBUTING.md", "docs", "examples", "benchmarks"]
 
-def _status(code: int | None) -> str:
-    """mutmut's name for a mutant's exit code ("interrupted" and None: not run)."""
-    from mutmut.stats import status_by_exit_code
+#: mutmut 3.8's names for a mutant's exit codes (``mutmut.stats.status_by_exit_code``), kept here so
+#: that the report reads the record without mutmut installed; any other code is "suspicious".
+STATUS_BY_EXIT_CODE = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped",
+                       35: "suspicious", 36: "timeout", 37: "caught by type check", -24: "timeout", 24: "timeout",
+                       152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault"}
 
-    return "not run" if code in (None, 2) else status_by_exit_code[code]
+
+def _status(code: int | None) -> str:
+    """The status of a mutant's exit code ("interrupted", 2, and None: not run)."""
+    return "not run" if code in (None, 2) else STATUS_BY_EXIT_CODE.get(code, "suspicious")
 
 
 def _config() -> str:

@@ -135,3 +135,15 @@ def test_functions_edited_since_their_results_count_as_not_run(tmp_path, monkeyp
     assert mutate.edited(mutate.read_record()) == {("src/pkg/mod.py", "x_g"), ("src/pkg/mod.py", "x_h")}
     assert mutate.results()["pkg.mod"] == {"pkg.mod.x_f__mutmut_1": "killed", "pkg.mod.x_f__mutmut_2": "survived",
                                            "pkg.mod.x_g__mutmut_1": "not run"}
+
+
+def test_exit_code_names_are_mutmuts():
+    """The report names exit codes without importing mutmut; where mutmut is installed, its own table
+    gives the same names (other than its "interrupted" and "not checked", both not run here)."""
+    mutate = _mutate_module()
+    assert mutate._status(None) == mutate._status(2) == "not run" and mutate._status(99) == "suspicious"
+    stats = pytest.importorskip("mutmut.stats")
+    for code, name in stats.status_by_exit_code.items():
+        if code not in (None, 2):
+            assert mutate._status(code) == name, code
+    assert stats.status_by_exit_code[99] == "suspicious"
