@@ -82,3 +82,42 @@ def test_rank_deficiency_is_the_rank_of_the_contacts_stacked_maps():
     assert not rank_deficient(Grasp(points[..., :2, :], normals[..., :2, :], 0.5), "force").any()
     single = Grasp(points[0, 0], normals[0, 0], 0.5)
     assert rank_deficient(single).shape == () and not rank_deficient(single)
+
+
+def test_soft_contacts_add_their_torsion_to_the_rank():
+    """Two hard contacts never make a moment about their line (rank 5). Soft ones add torsion about
+    their normals: normals along the line give that moment (rank 6), normals square to it do not
+    (still flat). In force space torsion adds nothing and two contacts span all forces."""
+    points = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    along = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    square = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    assert rank_deficient(Grasp(points, along, 0.5))
+    assert not rank_deficient(Grasp(points, along, 0.5, contact="soft", torsion=0.1))
+    assert rank_deficient(Grasp(points, square, 0.5, contact="soft", torsion=0.1))
+    assert not rank_deficient(Grasp(points, square, 0.5, contact="soft", torsion=0.1), "force")
+
+
+def test_too_few_columns_are_flat_as_a_bool_array():
+    """One 3-D contact has 3 force columns for 6 wrench rows: flat, answered as bools of the batch
+    shape (the shortcut taken before any singular value is compared)."""
+    single = rank_deficient(Grasp(np.zeros((4, 1, 3)), np.tile([0.0, 0.0, 1.0], (4, 1, 1)), 0.5))
+    assert single.dtype == np.bool_ and single.shape == (4,) and single.all()
+
+
+def test_the_rank_tolerance_is_relative_to_the_largest_singular_value():
+    """Planar contacts at (-1, 0) and (1, 0) stack to rows [1 0 1 0], [0 1 0 1], gamma [0 -1 0 1]:
+    orthogonal, with singular values sqrt(2) (twice) and sqrt(2) gamma. The grasp is flat when the
+    least is at most RANK_TOLERANCE times the largest: gamma <= 1e-9 when gamma is small, and
+    gamma >= 1e9 when it is large (the force rows are then the negligible ones)."""
+    points, normals = np.array([[-1.0, 0.0], [1.0, 0.0]]), np.array([[1.0, 0.0], [-1.0, 0.0]])
+    flat = lambda gamma: bool(rank_deficient(Grasp(points, normals, 0.5, torque_scale=gamma)))
+    assert [flat(g) for g in (0.8e-9, 1.2e-9, 1.0, 0.8e9, 2e9)] == [True, False, False, False, True]
+
+
+def test_wrench_dimension_names_the_space_it_refuses():
+    """D is d in force space, 6 for 3-D and 3 for planar contacts in wrench space; another space is
+    refused by name."""
+    assert [wrench_dimension(3, "force"), wrench_dimension(2, "force"), wrench_dimension(3, "wrench"),
+            wrench_dimension(2, "wrench")] == [3, 2, 6, 3]
+    with pytest.raises(ValueError, match="^space must be one of 'wrench' \\| 'force'; got 'torque'"):
+        wrench_dimension(3, "torque")
