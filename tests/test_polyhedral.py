@@ -74,6 +74,42 @@ def test_facets_are_checked_against_every_point_to_a_size_relative_tolerance(mon
     assert polyhedral._supports_all(equations, points, 100.0) is True
 
 
+@pytest.mark.parametrize("behaviour, tried, expected", [
+    ({None: "raise"}, [None, "Qx Q12"], 1.0),
+    ({None: 0.5}, [None, "Qx Q12"], 1.0),
+    ({None: "raise", "Qx Q12": 0.6}, [None, "Qx Q12", "QJ"], 1.0),
+    ({None: 0.5, "Qx Q12": 0.6, "QJ": 0.7}, [None, "Qx Q12", "QJ"], 0.5),
+    ({None: "raise", "Qx Q12": 0.6, "QJ": "raise"}, [None, "Qx Q12", "QJ"], 0.6),
+    ({None: "raise", "Qx Q12": "raise", "QJ": "raise"}, [None, "Qx Q12", "QJ"], 0.0),
+])
+def test_hull_falls_back_to_wide_merges_then_joggled_input(monkeypatch, behaviour, tried, expected):
+    """The cube [-1, 1]^3 has epsilon 1. When qhull raises, or gives facets that leave points outside
+    (here its offsets scaled by a factor: the corners then lie beyond them and the hull reads that
+    factor), the next options are tried in turn: the first hull that holds every point answers;
+    with none, the first hull qhull gave; with no hull at all, 0."""
+    import itertools
+    from types import SimpleNamespace
+
+    from scipy.spatial import ConvexHull, QhullError
+
+    from ellipgrasp.methods import polyhedral
+
+    cube = np.array(list(itertools.product([-1.0, 1.0], repeat=3)))
+    calls = []
+
+    def hull(points, qhull_options=None):
+        calls.append(qhull_options)
+        what = behaviour.get(qhull_options)
+        if what == "raise":
+            raise QhullError("QH6154 made up for the test")
+        equations = ConvexHull(points).equations
+        return SimpleNamespace(equations=equations * [1.0, 1.0, 1.0, what if what else 1.0])
+
+    monkeypatch.setattr(polyhedral, "ConvexHull", hull)
+    assert hull_epsilon(cube) == pytest.approx(expected, abs=1e-12)
+    assert calls == tried
+
+
 @pytest.mark.parametrize("norm", ["linf", "l1"])
 def test_lp_test_agrees_with_hull(norm):
     """The exact LP verdict equals epsilon > 0 on random 3- and 4-contact grasps."""

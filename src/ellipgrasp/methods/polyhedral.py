@@ -153,8 +153,9 @@ def _supports_all(equations: np.ndarray, points: np.ndarray, scale: float) -> bo
 
 
 #: qhull options tried in turn: the defaults ("Qbb Qc Qz Qx" in 5-D and up), then "Q12" (wide merges
-#: and duplicate ridges allowed: the Minkowski sums' many coplanar points cause them in about 4 % of
-#: 3-contact grasps with min_force > 0), then joggled input.
+#: and duplicate ridges allowed, for the Minkowski sums' many coplanar points), then joggled input.
+#: A guard: an earlier note put the defaults' failures at 4 % of 3-contact grasps with min_force > 0,
+#: but none failed among 3,300 random grasps in December 2026 (docs/mutation.md).
 _QHULL_OPTIONS = (None, "Qx Q12", "QJ")
 
 
