@@ -22,6 +22,10 @@ def test_extras_read_as_attributes_and_index_with_batch():
     part = ev[1:3]
     assert part.quality.shape == (2,) and part.combination_e.shape == (2, 8)
     assert part.combinations.shape == (8, 3)  # not batch-shaped: kept whole
+    assert part.method == "ellipsoid" and part.options == ev.options
+    np.testing.assert_array_equal(part.d1, ev.d1[1:3])
+    with pytest.raises(IndexError, match="^a single grasp's evaluation has no batch dimension to index"):
+        ev[0][0]
     with pytest.raises(AttributeError, match="no attribute or extra 'nothing'"):
         ev.nothing
     summary = ev.summary()
