@@ -50,3 +50,26 @@ def test_the_torque_arm_bound_is_inclusive(batch):
     with pytest.raises(ValueError, match="^torque_scale times the largest contact distance from center must be <= 1e"):
         to_unit_free(Grasp(points, normals, 0.5, torque_scale=math.nextafter(MAX_TORQUE_ARM, math.inf),
                            center=np.zeros(3)))
+
+
+@pytest.mark.parametrize("batch", [(), (2,)])
+def test_normalised_moves_the_reference_point_to_the_origin_and_divides_by_the_scales(batch):
+    """normalised(grasp, F, L) without precomputed relative points: points (p - c) / L, centre 0,
+    torque_scale gamma L, force bounds / F and torsion / L (a soft grasp), on both paths."""
+    from ellipgrasp.units import normalised
+
+    points = np.broadcast_to([[3.0, 1.0, 2.0], [1.0, 1.0, 4.0], [2.0, 3.0, 2.0]], batch + (3, 3))
+    normals = np.broadcast_to([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]], batch + (3, 3))
+    center = np.broadcast_to([2.0, 1.0, 2.0], batch + (3,))
+    grasp = Grasp(points, normals, 0.5, [4.0, 6.0, 8.0], [1.0, 0.0, 2.0], torque_scale=0.25, center=center,
+                  contact="soft", torsion=0.5)
+    F, L = np.full(batch, 8.0), np.full(batch, 2.0)
+    unit = normalised(grasp, F if batch else 8.0, L if batch else 2.0)
+    np.testing.assert_array_equal(unit.points, np.broadcast_to([[0.5, 0.0, 0.0], [-0.5, 0.0, 1.0], [0.0, 1.0, 0.0]],
+                                                               batch + (3, 3)))
+    np.testing.assert_array_equal(unit.center, np.zeros(batch + (3,)))
+    np.testing.assert_array_equal(unit.torque_scale, np.full(batch, 0.5))
+    np.testing.assert_array_equal(unit.max_force, np.broadcast_to([0.5, 0.75, 1.0], batch + (3,)))
+    np.testing.assert_array_equal(unit.min_force, np.broadcast_to([0.125, 0.0, 0.25], batch + (3,)))
+    np.testing.assert_array_equal(unit.torsion, np.full(batch + (3,), 0.25))
+    np.testing.assert_array_equal(unit.normals, normals)
