@@ -131,6 +131,17 @@ def test_inscribed_pyramid_edges_lie_on_cone():
     np.testing.assert_allclose(np.linalg.norm(e[:, :2], axis=1), MU)
 
 
+def test_pyramid_edges_go_round_from_the_first_tangent_towards_the_second():
+    """With the first tangent x about the normal z (the second is n x t1 = y), edge k is (mu cos th_k, mu sin th_k, 1) for
+    th_k = 2 pi k / sides, in that order (five sides: the set has no mirror symmetry to hide a
+    flipped direction); six sides unless told."""
+    g = Grasp([[0.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], MU, F, tangents=[[1.0, 0.0, 0.0]])
+    theta = 2.0 * np.pi * np.arange(5) / 5
+    expected = np.stack([MU * np.cos(theta), MU * np.sin(theta), np.ones(5)], axis=-1)
+    np.testing.assert_allclose(pyramid_edges(g, 5)[0], expected, atol=1e-15)
+    assert pyramid_edges(g).shape == (1, 6, 3)
+
+
 def test_circumscribed_pyramid_faces_touch_cone():
     """Mid-points of adjacent circumscribed edges lie on the circular cone."""
     e = pyramid_edges(one_contact(), 6, circumscribed=True)[0]
@@ -139,8 +150,11 @@ def test_circumscribed_pyramid_faces_touch_cone():
 
 
 def test_pyramid_vertices_apex_or_truncated():
-    """min_force 0 gives the apex plus the tops; min_force > 0 both ends of each edge."""
+    """min_force 0 gives the apex plus the tops; min_force > 0 both ends of each edge; six sides
+    unless told."""
     assert pyramid_vertices(one_contact(), 6).shape == (1, 7, 3)
+    assert pyramid_vertices(one_contact()).shape == (1, 7, 3)
+    np.testing.assert_allclose(np.linalg.norm(pyramid_vertices(one_contact())[0, 1:, :2], axis=1), MU * F)  # inscribed
     v = pyramid_vertices(one_contact(fmin=1.0), 6)
     assert v.shape == (1, 12, 3)
     np.testing.assert_allclose(v[0, :6, 2], 1.0)
