@@ -106,6 +106,47 @@ def test_custom_list_is_used_for_every_contact():
 
 
 @pytest.mark.parametrize(
+    "name, ellipsoids, message",
+    [
+        ("cubic", (), r"^cone must be one of 'paper' \| 'single' \| 'tight' \| a list of \(offset, tangential, normal\) "
+                      r"triples; got 'cubic'\.$"),
+        ("paper", ((1.0, 0.2, 0.5),), r"^cone 'paper' takes no ellipsoids; name a list of triples 'custom'\.$"),
+        ("custom", (), r"^cone must be a non-empty list of \(offset, tangential, normal\) triples; got shape \(0,\)\.$"),
+        ("custom", ((1.0, 0.2),), r"^cone must be a non-empty list of .* triples; got shape \(1, 2\)\.$"),
+        ("custom", (1.0, 0.2, 0.5), r"^cone must be a non-empty list of .* triples; got shape \(3,\)\.$"),
+        ("custom", (("a", 1.0, 2.0),), r"^cone must be an array of real numbers; got"),
+        ("custom", ((1.0, 0.2, 0.5),) * 17, r"^cone must list at most 16 ellipsoids; got 17\.$"),
+        ("custom", ((1.0, np.inf, 0.5),), r"^cone must hold finite \(offset, tangential, normal\) values; got NaN or inf\.$"),
+        ("custom", ((1.0, 0.2, 0.0),), r"^cone semi-axes \(tangential, normal\) must be > 0; got a value <= 0\.$"),
+        ("custom", ((1.0, 0.0, 0.5),), r"^cone semi-axes"),
+    ],
+)
+def test_cone_models_built_directly_are_checked_as_lists_are(name, ellipsoids, message):
+    """EllipsoidCone(...) itself refuses what resolve_cone refuses, with the same messages."""
+    with pytest.raises(ValueError, match=message):
+        EllipsoidCone(name, ellipsoids)
+
+
+def test_custom_triples_are_kept_as_float_tuples():
+    """Integers, numpy arrays and lists become a tuple of float triples (hashable, so the model can be
+    compared and cached); sixteen ellipsoids are allowed."""
+    cone = EllipsoidCone("custom", np.array([[1, 2, 3], [4, 5, 6]]))
+    assert cone.ellipsoids == ((1.0, 2.0, 3.0), (4.0, 5.0, 6.0)) and type(cone.ellipsoids[0][0]) is float
+    assert hash(cone) == hash(EllipsoidCone("custom", [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]))
+    assert EllipsoidCone("custom", ((1.0, 0.2, 0.5),) * 16).count == 16
+
+
+def test_the_tight_model_needs_a_small_minimum_force():
+    """Its side ellipsoid reaches down to f_n = o - c = 1.3768 - 1 = 0.3768 max_force: a larger
+    min_force is refused (naming the bound and the alternative); 0.37 is accepted."""
+    tight = EllipsoidCone("tight")
+    offset, _, _ = tight.parameters(np.array([0.5]), np.array([2.0]), np.array([0.74]))
+    np.testing.assert_allclose(offset, [[2.0 * 1.3768, 2.0 * 0.6984]])
+    with pytest.raises(ValueError, match=r"^cone 'tight' needs min_force <= 0\.377 x max_force; use cone='single'\.$"):
+        tight.parameters(np.array([0.5, 0.5]), np.array([2.0, 2.0]), np.array([0.0, 0.76]))
+
+
+@pytest.mark.parametrize(
     "cone, message",
     [
         ("cubic", r"cone must be one of 'paper' \| 'single'"),

@@ -158,3 +158,29 @@ def test_repr_names_kind_contacts_batch_and_soft_contacts():
     assert repr(soft) == "Grasp(spatial, contacts=2, batch_shape=(), soft contacts=1)"
     planar = Grasp([[0, 1.0], [0, -1.0]], [[0, -1.0], [0, 1.0]], 0.5)
     assert repr(planar) == "Grasp(planar, contacts=2, batch_shape=())"
+
+
+@pytest.mark.parametrize("soft", [False, True])
+def test_with_forces_keeps_everything_but_the_force_bounds(soft):
+    """Only the bounds change: points, normals, friction, torque scale, an explicit centre, explicit
+    tangents (spatial) or the derived ones (planar), the contact kind and torsion stay."""
+    spatial = Grasp([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.5]], [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
+                    [0.4, 0.5, 0.6], 3.0, 0.5, torque_scale=0.7, center=[0.1, 0.2, 0.3],
+                    tangents=[[0.0, 0.6, 0.8], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]],
+                    contact="soft" if soft else "hard", torsion=[0.1, 0.0, 0.2] if soft else None)
+    planar = Grasp([[1.0, 0.0], [-1.0, 0.0]], [[-1.0, 0.0], [1.0, 0.0]], 0.5, 2.0, center=[0.0, 0.5], torque_scale=2.0)
+    for grasp in (spatial, planar):
+        changed = grasp.with_forces(max_force=[4.0] * len(grasp.friction), min_force=1.0)
+        np.testing.assert_array_equal(changed.max_force, 4.0)
+        np.testing.assert_array_equal(changed.min_force, 1.0)
+        for name in ("points", "normals", "friction", "torque_scale", "center", "tangents", "torsion"):
+            np.testing.assert_array_equal(getattr(changed, name), getattr(grasp, name), err_msg=name)
+        assert changed.has_soft_contacts == grasp.has_soft_contacts
+        kept = grasp.with_forces()
+        np.testing.assert_array_equal(kept.max_force, grasp.max_force)
+        np.testing.assert_array_equal(kept.min_force, grasp.min_force)
+
+
+def test_a_planar_contact_takes_no_tangents():
+    with pytest.raises(ValueError, match="^tangents must be None for planar grasps; a planar contact has one tangent\\.$"):
+        Grasp([[1.0, 0.0], [-1.0, 0.0]], [[-1.0, 0.0], [1.0, 0.0]], 0.5, tangents=[[0.0, 1.0], [0.0, 1.0]])

@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -43,7 +43,8 @@ class EllipsoidCone:
     name : ``"paper"`` (Eqs. 15-16, two ellipsoids), ``"single"`` (Eq. 4, one ellipsoid),
         ``"tight"`` (two ellipsoids fitted to the cone's volume, :data:`TIGHT_TRIPLES`), or
         ``"custom"`` (the fixed ``ellipsoids`` below, the same for every contact).
-    ellipsoids : tuple of (offset, tangential, normal) triples in force units, for ``"custom"``.
+    ellipsoids : (offset, tangential, normal) triples in force units, for ``"custom"`` only (at most
+        :data:`MAX_CUSTOM_ELLIPSOIDS`, semi-axes > 0); kept as a tuple of float triples.
     """
 
     name: str = "paper"
@@ -52,16 +53,21 @@ class EllipsoidCone:
     def __post_init__(self) -> None:
         if self.name not in CONE_NAMES + ("custom",):
             raise ValueError(f"{_CONE_EXPECTED} {self.name!r}.")
-        if self.name == "custom":
-            triples = np.asarray(self.ellipsoids, dtype=np.float64) if len(self.ellipsoids) else np.zeros((0, 3))
-            if triples.ndim != 2 or triples.shape[1] != 3 or len(triples) == 0:
-                raise ValueError(
-                    f"cone must be a non-empty list of (offset, tangential, normal) triples; got shape {triples.shape}."
-                )
-            if not np.all(np.isfinite(triples)):
-                raise ValueError("cone must hold finite (offset, tangential, normal) values; got NaN or inf.")
-            if np.any(triples[:, 1:] <= 0.0):
-                raise ValueError("cone semi-axes (tangential, normal) must be > 0; got a value <= 0.")
+        if self.name != "custom":
+            if len(self.ellipsoids):
+                raise ValueError(f"cone {self.name!r} takes no ellipsoids; name a list of triples 'custom'.")
+            return
+        triples = as_float_array(self.ellipsoids, "cone")
+        if triples.ndim != 2 or triples.shape[1] != 3 or len(triples) == 0:
+            raise ValueError("cone must be a non-empty list of (offset, tangential, normal) triples; "
+                             f"got shape {triples.shape}.")
+        if len(triples) > MAX_CUSTOM_ELLIPSOIDS:
+            raise ValueError(f"cone must list at most {MAX_CUSTOM_ELLIPSOIDS} ellipsoids; got {len(triples)}.")
+        if not np.all(np.isfinite(triples)):
+            raise ValueError("cone must hold finite (offset, tangential, normal) values; got NaN or inf.")
+        if np.any(triples[:, 1:] <= 0.0):
+            raise ValueError("cone semi-axes (tangential, normal) must be > 0; got a value <= 0.")
+        object.__setattr__(self, "ellipsoids", tuple((float(o), float(a), float(c)) for o, a, c in triples))
 
     @property
     def count(self) -> int:
@@ -137,12 +143,7 @@ def resolve_cone(cone: Any) -> EllipsoidCone:
             raise ValueError(f"{_CONE_EXPECTED} {cone!r}.")
         return _named_cone(cone)
     if isinstance(cone, Sequence) or isinstance(cone, np.ndarray):
-        array = as_float_array(cone, "cone")
-        if array.ndim != 2 or array.shape[1] != 3 or len(array) == 0:
-            raise ValueError(f"cone must be a non-empty list of (offset, tangential, normal) triples; got shape {array.shape}.")
-        if len(array) > MAX_CUSTOM_ELLIPSOIDS:
-            raise ValueError(f"cone must list at most {MAX_CUSTOM_ELLIPSOIDS} ellipsoids; got {len(array)}.")
-        return EllipsoidCone("custom", tuple((float(o), float(a), float(c)) for o, a, c in array))
+        return EllipsoidCone("custom", cast(Any, cone))  # checked there, kept as float triples
     raise ValueError(f"{_CONE_EXPECTED} {type(cone).__name__}.")
 
 

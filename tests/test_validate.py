@@ -1,0 +1,26 @@
+"""The argument checks every public entry point shares: what they accept, and their messages."""
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from ellipgrasp._validate import require_positive_float
+
+
+@pytest.mark.parametrize("value, expected", [(2, 2.0), (0.5, 0.5), (np.float32(0.25), 0.25), (Fraction(3, 4), 0.75),
+                                             (np.int64(7), 7.0)])
+def test_positive_floats_are_any_real_number_above_zero(value, expected):
+    number = require_positive_float(value, "width", "length")
+    assert number == expected and type(number) is float
+
+
+@pytest.mark.parametrize("value", ["0.5", None, True, np.True_, [1.0], 10**400, Fraction(10**400), 0, -1.0, float("nan"),
+                                   float("inf"), 1j])
+def test_anything_else_is_refused_by_name_and_kind(value):
+    """Strings, None, bools, lists, complex numbers, integers too large for a float (float() raises
+    OverflowError), 0, negatives, NaN and inf: a ValueError naming the argument, the kind and the value."""
+    with pytest.raises(ValueError, match=r"^width must be a finite length > 0; got "):
+        require_positive_float(value, "width", "length")
+    with pytest.raises(ValueError, match=r"^friction must be a finite number > 0; got "):
+        require_positive_float(value, "friction")
