@@ -138,10 +138,14 @@ def test_custom_triples_are_kept_as_float_tuples():
 
 def test_the_tight_model_needs_a_small_minimum_force():
     """Its side ellipsoid reaches down to f_n = o - c = 1.3768 - 1 = 0.3768 max_force: a larger
-    min_force is refused (naming the bound and the alternative); 0.37 is accepted."""
+    min_force is refused (naming the bound and the alternative); 0.37 and the bound itself are
+    accepted. Its parameters are TIGHT_TRIPLES in units of (max_force, friction max_force, max_force)."""
     tight = EllipsoidCone("tight")
-    offset, _, _ = tight.parameters(np.array([0.5]), np.array([2.0]), np.array([0.74]))
+    offset, tangential, normal = tight.parameters(np.array([0.5]), np.array([2.0]), np.array([0.74]))
     np.testing.assert_allclose(offset, [[2.0 * 1.3768, 2.0 * 0.6984]])
+    np.testing.assert_allclose(tangential, [[0.5 * 2.0 * 0.9463, 0.5 * 2.0 * 1.5]])
+    np.testing.assert_allclose(normal, [[2.0 * 1.0, 2.0 * 0.3016]])
+    tight.parameters(np.array([0.5]), np.array([1.0]), np.array([1.3768 - 1.0]))  # the bound itself
     with pytest.raises(ValueError, match=r"^cone 'tight' needs min_force <= 0\.377 x max_force; use cone='single'\.$"):
         tight.parameters(np.array([0.5, 0.5]), np.array([2.0, 2.0]), np.array([0.0, 0.76]))
 

@@ -26,10 +26,23 @@ def test_extras_read_as_attributes_and_index_with_batch():
     np.testing.assert_array_equal(part.d1, ev.d1[1:3])
     with pytest.raises(IndexError, match="^a single grasp's evaluation has no batch dimension to index"):
         ev[0][0]
-    with pytest.raises(AttributeError, match="no attribute or extra 'nothing'"):
+    with pytest.raises(AttributeError, match="^Evaluation has no attribute or extra 'nothing'\\.$"):
         ev.nothing
     summary = ev.summary()
     assert set(summary) >= {"force_closure", "quality", "d1", "d2", "d_min", "distance"}
+
+
+def test_evaluations_survive_copies_and_pickles():
+    """Copying and pickling build the object before its fields exist (their attribute lookups reach
+    __getattr__ with no extras yet): the copies hold the same values and extras."""
+    import copy
+    import pickle
+
+    ev = evaluate(random_grasps(3, 3, seed=2))
+    for twin in (copy.copy(ev), copy.deepcopy(ev), pickle.loads(pickle.dumps(ev))):
+        assert twin.method == ev.method and twin.options == ev.options and set(twin.extras) == set(ev.extras)
+        np.testing.assert_array_equal(twin.quality, ev.quality)
+        np.testing.assert_array_equal(twin.d2, ev.d2)
 
 
 def test_method_options_lists_defaults():

@@ -184,3 +184,14 @@ def test_with_forces_keeps_everything_but_the_force_bounds(soft):
 def test_a_planar_contact_takes_no_tangents():
     with pytest.raises(ValueError, match="^tangents must be None for planar grasps; a planar contact has one tangent\\.$"):
         Grasp([[1.0, 0.0], [-1.0, 0.0]], [[-1.0, 0.0], [1.0, 0.0]], 0.5, tangents=[[0.0, 1.0], [0.0, 1.0]])
+
+
+@pytest.mark.parametrize("tangents, message", [
+    ([[0.0, 1.0], [0.0, 1.0]], r"^tangents must have shape \(\.\.\., 2, 3\); got \(2, 2\)\.$"),
+    ([[0.0, 1.0, 0.0]], r"^tangents must have shape \(\.\.\., 2, 3\); got \(1, 3\)\.$"),
+    ([[0.0, "a", 0.0], [0.0, 1.0, 0.0]], r"^tangents must be an array of real numbers"),
+    ([[0.0, np.nan, 0.0], [0.0, 1.0, 0.0]], r"^tangents must be finite"),
+])
+def test_bad_tangents_are_named(tangents, message):
+    with pytest.raises(ValueError, match=message):
+        Grasp([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]], [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]], 0.5, tangents=tangents)
