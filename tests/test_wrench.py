@@ -4,7 +4,16 @@ import numpy as np
 import pytest
 
 from ellipgrasp import Grasp
-from ellipgrasp.wrench import contact_wrenches, grasp_maps, rank_deficient, skew, torsion_wrenches, wrench_dimension
+from ellipgrasp.wrench import (
+    circular_frames,
+    circular_maps,
+    contact_wrenches,
+    grasp_maps,
+    rank_deficient,
+    skew,
+    torsion_wrenches,
+    wrench_dimension,
+)
 
 
 def test_skew_is_cross_product():
@@ -121,3 +130,44 @@ def test_wrench_dimension_names_the_space_it_refuses():
             wrench_dimension(2, "wrench")] == [3, 2, 6, 3]
     with pytest.raises(ValueError, match="^space must be one of 'wrench' \\| 'force'; got 'torque'"):
         wrench_dimension(3, "torque")
+
+
+def _soft_pair(torsion=(0.2, 0.0)):
+    """A soft contact on +x (normal -x, first tangent y) and a hard one on -x (first tangent z)."""
+    return Grasp([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.5, 2.0,
+                 torque_scale=0.5, tangents=[[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], contact="soft", torsion=list(torsion))
+
+
+def test_circular_coordinates_of_soft_contacts_add_the_scaled_torsion():
+    """With a soft contact the circular maps gain a fourth column (torsion / friction) gamma [0, n]
+    (0 for the hard contact), the normals a zero fourth entry and the tangent rows [t1, 0], [t2, 0]
+    and e_tau = (0, 0, 0, 1). In force space, or with every contact hard, they are the plain maps,
+    normals and tangent rows [t1; t2] (t2 = n x t1)."""
+    grasp = _soft_pair()
+    maps = circular_maps(grasp)
+    assert maps.shape == (2, 6, 4)
+    np.testing.assert_array_equal(maps[..., :3], grasp_maps(grasp))
+    np.testing.assert_allclose(maps[0, :, 3], [0, 0, 0, -0.5 * 0.2 / 0.5, 0, 0])
+    np.testing.assert_array_equal(maps[1, :, 3], np.zeros(6))
+    normals, rows = circular_frames(grasp)
+    np.testing.assert_array_equal(normals, [[-1.0, 0, 0, 0], [1.0, 0, 0, 0]])
+    np.testing.assert_allclose(rows[0], [[0, 1, 0, 0], [0, 0, -1, 0], [0, 0, 0, 1]], atol=1e-15)
+    np.testing.assert_allclose(rows[1], [[0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]], atol=1e-15)
+    for plain in ((grasp, "force"), (_soft_pair((0.0, 0.0)), "wrench")):
+        np.testing.assert_array_equal(circular_maps(*plain), grasp_maps(*plain))
+        normals, rows = circular_frames(*plain)
+        np.testing.assert_array_equal(normals, plain[0].normals)
+        np.testing.assert_allclose(rows, [[[0, 1, 0], [0, 0, -1]], [[0, 0, 1], [0, -1, 0]]], atol=1e-15)
+
+
+def test_contact_wrenches_are_force_and_scaled_moment():
+    """Forces (..., m, k, d) map to [f, gamma (p - c) x f] (spatial), [f, gamma (p - c) x f] with the
+    z moment only (planar), and f alone in force space."""
+    grasp = _soft_pair()
+    forces = np.array([[[1.0, 2.0, 3.0]], [[0.0, 1.0, 0.0]]])  # (m=2, k=1, 3); centre (0, 0, 0)
+    np.testing.assert_allclose(contact_wrenches(grasp, forces),
+                               [[[1, 2, 3, 0, -0.5 * 3, 0.5 * 2]], [[0, 1, 0, 0, 0, -0.5]]])
+    np.testing.assert_array_equal(contact_wrenches(grasp, forces, "force"), forces)
+    planar = Grasp([[1.0, 2.0], [-1.0, 0.0]], [[-1.0, 0.0], [1.0, 0.0]], 0.5, torque_scale=2.0, center=[0.0, 1.0])
+    np.testing.assert_allclose(contact_wrenches(planar, np.array([[[0.0, 1.0]], [[1.0, 0.0]]])),
+                               [[[0, 1, 2.0 * 1.0]], [[1, 0, 2.0 * 1.0]]])
