@@ -72,7 +72,7 @@ def test_indexing_and_reshape_keep_values():
     np.testing.assert_array_equal(g[4].points, g.points[4])
     np.testing.assert_array_equal(g[4].friction, g.friction[4])
     np.testing.assert_array_equal(g.reshape(2, 3).normals[1, 2], g.normals[5])
-    with pytest.raises(IndexError, match="no batch dimension"):
+    with pytest.raises(IndexError, match="^a single grasp has no batch dimension to index\\.$"):
         g[0][0]
 
 
