@@ -1,5 +1,7 @@
 """Grasp validation, broadcasting and frames."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -79,46 +81,66 @@ def test_indexing_and_reshape_keep_values():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(points=[[0.0, 0, 0, 0]] * 3), r"points must have shape \(\.\.\., m, 3\) or \(\.\.\., m, 2\); got \(3, 4\)"),
-        (dict(points=[1.0, 2.0, 3.0]), r"points must have shape"),
-        (dict(normals=[[0.0, 0.0, 1.0]] * 2), r"normals must have the same number of contacts m as points \(3\)"),
-        (dict(normals=[[0.0, 1.0]] * 3), r"normals must have shape \(\.\.\., m, 3\) like points"),
-        (dict(points=[[np.nan, 0, 0]] + P3[1:]), r"points must be finite"),
-        (dict(normals=[[np.inf, 0, 0]] + N3[1:]), r"normals must be finite"),
-        (dict(normals=[[0.0, 0, 0]] + N3[1:]), r"normals must be non-zero vectors"),
-        (dict(normals=[[0.0, 0, 2.0]] + N3[1:]), r"normals must be unit vectors"),
-        (dict(friction=0.0), r"friction must be > 0"),
-        (dict(friction=-0.5), r"friction must be > 0"),
-        (dict(friction=np.nan), r"friction must be finite"),
-        (dict(friction="abc"), r"friction must be an array of real numbers; got strings"),
-        (dict(friction=[0.5, 0.5]), r"friction must be broadcastable|broadcastable batch shapes"),
-        (dict(max_force=1.0, min_force=1.0), r"max_force must be > min_force"),
-        (dict(min_force=-1.0), r"min_force must be >= 0"),
-        (dict(torque_scale=0.0), r"torque_scale must be > 0"),
-        (dict(center=[0.0, 0.0]), r"center must have shape \(\.\.\., 3\)"),
-        (dict(tangents=[[1.0, 0, 0]]), r"tangents must have shape \(\.\.\., 3, 3\)"),
-        (dict(tangents=[[-1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]]), r"tangents must not be parallel to normals"),
+        (dict(points=[[0.0, 0, 0, 0]] * 3),
+         "points must have shape (..., m, 3) or (..., m, 2); got (3, 4)."),
+        (dict(points=[1.0, 2.0, 3.0]),
+         "points must have shape (..., m, 3) or (..., m, 2); got (3,)."),
+        (dict(normals=[[0.0, 0.0, 1.0]] * 2),
+         "normals must have the same number of contacts m as points (3); got (2, 3)."),
+        (dict(normals=[[0.0, 1.0]] * 3),
+         "normals must have shape (..., m, 3) like points; got (3, 2)."),
+        (dict(points=[[np.nan, 0, 0]] + P3[1:]),
+         "points must be finite; got NaN or inf."),
+        (dict(normals=[[np.inf, 0, 0]] + N3[1:]),
+         "normals must be finite; got NaN or inf."),
+        (dict(normals=[[0.0, 0, 0]] + N3[1:]),
+         "normals must be non-zero vectors; got a zero vector."),
+        (dict(normals=[[0.0, 0, 2.0]] + N3[1:]),
+         "normals must be unit vectors (within 1e-06); got a length off by 1."),
+        (dict(friction=0.0),
+         "friction must be > 0; got a value <= 0."),
+        (dict(friction=-0.5),
+         "friction must be > 0; got a value <= 0."),
+        (dict(friction=np.nan),
+         "friction must be finite; got NaN or inf."),
+        (dict(friction="abc"),
+         "friction must be an array of real numbers; got strings."),
+        (dict(friction=[0.5, 0.5]),
+         "friction must be broadcastable to shape (..., m) = (3,); got (2,)."),
+        (dict(max_force=1.0, min_force=1.0),
+         "max_force must be > min_force; got max_force <= min_force."),
+        (dict(min_force=-1.0),
+         "min_force must be >= 0; got a negative value."),
+        (dict(torque_scale=0.0),
+         "torque_scale must be > 0; got a value <= 0."),
+        (dict(center=[0.0, 0.0]),
+         "center must have shape (..., 3); got (2,)."),
+        (dict(tangents=[[1.0, 0, 0]]),
+         "tangents must have shape (..., 3, 3); got (1, 3)."),
+        (dict(tangents=[[-1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]]),
+         "tangents must not be parallel to normals; got a tangent along its normal."),
         (dict(points=[[[0.0, 0, 0]] * 3] * 2, normals=[[N3] * 3]),
-         r"normals must have a batch shape broadcastable with the others"),
+         "normals must have a batch shape broadcastable with the others' (2,); got (1, 3) "
+         "(its full shape: per-contact values end in m = 3)."),
     ],
 )
 def test_bad_input_names_the_argument(kwargs, message):
-    """Every bad argument raises ValueError naming it and what was expected."""
+    """Every bad argument raises ValueError naming it and what was expected (the whole message)."""
     args = dict(points=P3, normals=N3, friction=0.5)
     args.update(kwargs)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
         Grasp(**args)
 
 
 def test_planar_grasp_rejects_tangents():
     """Planar contacts have one tangent; giving tangents is an error."""
-    with pytest.raises(ValueError, match="tangents must be None for planar grasps"):
+    with pytest.raises(ValueError, match="^tangents must be None for planar grasps; a planar contact has one tangent\\.$"):
         Grasp([[0.0, 1.0]], [[0.0, -1.0]], 0.5, tangents=[[1.0, 0.0, 0.0]])
 
 
 def test_zero_contacts_rejected():
     """A grasp needs at least one contact."""
-    with pytest.raises(ValueError, match="at least one contact"):
+    with pytest.raises(ValueError, match=r"^points must hold at least one contact; got shape \(0, 3\)\.$"):
         Grasp(np.zeros((0, 3)), np.zeros((0, 3)), 0.5)
 
 
@@ -144,7 +166,7 @@ def test_object_arrays_of_python_numbers_are_read_exactly():
 
     g = Grasp(np.array([[2**70, Fraction(1, 4), 0]], dtype=object), [[0.0, 0.0, 1.0]], 0.5)
     assert g.points.dtype == np.float64 and g.points.tolist() == [[2.0**70, 0.25, 0.0]]
-    with pytest.raises(ValueError, match=r"points must be an array of real numbers; got an element of type str\."):
+    with pytest.raises(ValueError, match=r"^points must be an array of real numbers; got an element of type str\.$"):
         Grasp(np.array([[1, "x", 0]], dtype=object), [[0.0, 0.0, 1.0]], 0.5)
 
 
