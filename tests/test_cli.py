@@ -305,7 +305,7 @@ def test_unexpected_exceptions_keep_their_traceback(monkeypatch):
         raise RuntimeError("a bug")
 
     monkeypatch.setattr("ellipgrasp.cli.commands.read_grasps", fail)
-    with pytest.raises(RuntimeError, match="a bug"):
+    with pytest.raises(RuntimeError, match="^a bug"):
         main(["evaluate", "x.json"])
 
 

@@ -99,7 +99,7 @@ def test_same_id_from_two_folders_is_made_unique(tmp_path):
 def test_bad_sources_are_named(tmp_path, make, message):
     with pytest.raises(ValueError, match=message):
         ds.expand_sources([make(tmp_path)])
-    with pytest.raises(ValueError, match="sources must be a non-empty list"):
+    with pytest.raises(ValueError, match="^sources must be a non-empty list"):
         ds.expand_sources([])
 
 

@@ -75,7 +75,7 @@ def test_bad_methods_and_options_are_rejected(method, options, message):
 
 def test_non_grasp_input_is_rejected():
     """evaluate needs a Grasp."""
-    with pytest.raises(ValueError, match="grasp must be an ellipgrasp.Grasp; got dict"):
+    with pytest.raises(ValueError, match="^grasp must be an ellipgrasp.Grasp; got dict"):
         evaluate({"points": [[0, 0, 0]]})
 
 

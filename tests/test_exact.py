@@ -77,9 +77,9 @@ def test_two_contacts_never_force_closure_and_l1_below_linf():
 
 def test_bad_options_name_the_argument():
     g = random_grasps(2, 3)
-    with pytest.raises(ValueError, match="norm"):
+    with pytest.raises(ValueError, match="^norm"):
         evaluate(g, "exact", norm="l2")
-    with pytest.raises(ValueError, match="samples"):
+    with pytest.raises(ValueError, match="^samples"):
         evaluate(g, "exact", samples=0)
 
 

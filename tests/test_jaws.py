@@ -87,9 +87,9 @@ def test_jaw_planner_returns_distinct_force_closure_grasps_with_their_jaws():
         assert p.jaw["width"] == pytest.approx(np.linalg.norm(b - a), rel=1e-9) and p.jaw["width"] <= 0.2
         assert np.allclose(np.cross(b - a, p.jaw["axis"]), 0.0, atol=1e-9)
         assert float(evaluate(p.grasp).quality) == pytest.approx(p.quality, rel=1e-12)
-    with pytest.raises(ValueError, match="max_width"):
+    with pytest.raises(ValueError, match="^max_width"):
         JawOptions(max_width=-1.0)
-    with pytest.raises(ValueError, match="'fingers' is not a parallel-jaw planner option"):
+    with pytest.raises(ValueError, match="^'fingers' is not a parallel-jaw planner option"):
         plan_jaw_grasps(obj, max_width=0.2, fingers=3)
 
 
@@ -280,7 +280,7 @@ def test_hard_pads_have_zero_torsion_and_jaws_too_narrow_say_what_they_found():
                                 "the object may be wider than the jaws open (0.1 across).")
     streams = [np.random.default_rng(2), np.random.default_rng(2)]
     for stream, rounds in zip(streams, ({}, {"max_rounds": 50})):
-        with pytest.raises(ValueError, match="found only 0"):
+        with pytest.raises(ValueError, match="^found only 0"):
             parallel_jaw_grasps(obj, 5, max_width=0.03, spread=0.0, seed=stream, **rounds)
     assert streams[0].random() == streams[1].random()
 

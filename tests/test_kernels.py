@@ -81,9 +81,9 @@ def test_verdict_kernel_and_fallback_for_degenerate_grasps():
 def test_kernel_option_errors():
     """kernel must be known; 'numba' computes only the exact confocal root."""
     g = random_grasps(2, 3)
-    with pytest.raises(ValueError, match=r"kernel must be one of 'auto' \| 'numba' \| 'numpy'"):
+    with pytest.raises(ValueError, match=r"^kernel must be one of 'auto' \| 'numba' \| 'numpy'"):
         evaluate(g, kernel="gpu")
-    with pytest.raises(ValueError, match="kernel 'numba' computes the exact confocal root only"):
+    with pytest.raises(ValueError, match="^kernel 'numba' computes the exact confocal root only"):
         evaluate(g, kernel="numba", confocal="paper")
     assert evaluate(g, confocal="paper").options["kernel"] == "numpy"
 

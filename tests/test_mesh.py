@@ -60,9 +60,9 @@ def test_load_mesh_roundtrip(tmp_path):
 def test_facet_grasps_rejects_bad_counts():
     """fingers and count must be positive integers, fingers at most the faces."""
     obj = demo_object()
-    with pytest.raises(ValueError, match="fingers must be an integer >= 1"):
+    with pytest.raises(ValueError, match="^fingers must be an integer >= 1"):
         facet_grasps(obj, 0, 3)
-    with pytest.raises(ValueError, match="fingers must be at most the number of faces"):
+    with pytest.raises(ValueError, match="^fingers must be at most the number of faces"):
         facet_grasps(obj, 10_000, 3)
 
 
@@ -108,7 +108,7 @@ def test_resolve_object_names_and_bad_names():
     for name in SHAPES:
         obj = resolve_object(name)
         assert obj.watertight and obj.units == "metres"
-    with pytest.raises(ValueError, match="mesh must be a mesh or URDF file, 'bunny' or one of"):
+    with pytest.raises(ValueError, match="^mesh must be a mesh or URDF file, 'bunny' or one of"):
         resolve_object("no-such-shape")
 
 
@@ -121,7 +121,7 @@ def test_random_bytes_are_a_value_error_naming_the_file(tmp_path, ext):
     """Random bytes under each mesh extension: ValueError naming the file, never ImportError."""
     path = tmp_path / f"noise.{ext}"
     path.write_bytes(np.random.default_rng(7).bytes(3000))
-    with pytest.raises(ValueError, match=r"mesh must be a readable mesh file.*noise\." + ext):
+    with pytest.raises(ValueError, match=r"^mesh must be a readable mesh file.*noise\." + ext):
         load_mesh(path)
 
 

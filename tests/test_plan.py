@@ -234,7 +234,7 @@ def test_a_reach_that_leaves_too_few_points_names_itself():
                 faces.append(tri)
     obj = mesh_object(trimesh.Trimesh(np.array(vertices), np.array(faces), process=False), "dented cube")
     assert obj.watertight and obj.mesh.volume > 0
-    with pytest.raises(ValueError, match="reach 0.0 leaves"):
+    with pytest.raises(ValueError, match="^reach 0.0 leaves"):
         plan_grasps(obj, reach=0.0, check=False, rounds=1)
     assert plan_grasps(obj, fingers=3, top=1, reach=None, check=False, rounds=3).grasps
 
@@ -245,11 +245,11 @@ def test_planner_options_are_checked_once_and_named():
     from ellipgrasp.mesh import PlanOptions
 
     obj = resolve_object("icosphere")
-    with pytest.raises(ValueError, match="fingers"):
+    with pytest.raises(ValueError, match="^fingers"):
         PlanOptions(fingers=1)
-    with pytest.raises(ValueError, match="screen_share"):
+    with pytest.raises(ValueError, match="^screen_share"):
         plan_grasps(obj, screen_share=0.0)
-    with pytest.raises(ValueError, match="'finger' is not a planner option; expected some of fingers, top, time_budget,"):
+    with pytest.raises(ValueError, match="^'finger' is not a planner option; expected some of fingers, top, time_budget,"):
         plan_grasps(obj, finger=3)
     options = PlanOptions(fingers=3, rounds=2, check=False, top=1)
     assert plan_grasps(obj, options).settings["fingers"] == 3
@@ -289,7 +289,7 @@ def test_the_jaw_planner_reranks_by_the_objective_too(objective, quality):
     listed = [p.exact_epsilon for p in by_objective.grasps]
     assert listed == sorted(listed, reverse=True)  # listed by the exact epsilon
     assert all(p.grasp.has_soft_contacts for p in by_objective.grasps)
-    with pytest.raises(ValueError, match="objective must be one of"):
+    with pytest.raises(ValueError, match="^objective must be one of"):
         plan_jaw_grasps(obj, objective="epsilon", **common)
     assert main(["plan", "box", "--gripper", "parallel", "--objective", "magic"]) == 2  # argparse's choices
 

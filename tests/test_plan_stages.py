@@ -238,7 +238,7 @@ def test_the_planner_needs_more_surface_points_than_fingers(monkeypatch):
     monkeypatch.setattr(planning, "SurfaceCloud", lambda *args: three)
     monkeypatch.setattr(planning, "_load_kernels", lambda *args: (0.0, 0.0))
     assert len(three) == 3
-    with pytest.raises(ValueError, match="reach 0.1 leaves 3 surface points"):
+    with pytest.raises(ValueError, match="^reach 0.1 leaves 3 surface points"):
         planning.plan_grasps(obj, fingers=3, reach=0.1, rounds=1)
 
 

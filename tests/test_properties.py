@@ -343,7 +343,7 @@ def test_too_many_combinations_is_a_clear_error_not_gigabytes():
     rng = np.random.default_rng(0)
     p = rng.normal(size=(20, 3))
     grasp = Grasp(p, -p / np.linalg.norm(p, axis=-1, keepdims=True), 0.5)
-    with pytest.raises(ValueError, match=r"cone: 20 contacts with 2 ellipsoids each give 2\^20 combinations"):
+    with pytest.raises(ValueError, match=r"^cone: 20 contacts with 2 ellipsoids each give 2\^20 combinations"):
         evaluate(grasp)
     assert np.isfinite(evaluate(grasp, cone="single").quality)
 
@@ -384,7 +384,7 @@ def test_one_grasp_gets_the_unit_scales_of_its_batch():
                 np.testing.assert_array_equal(getattr(one, name), getattr(batch, name)[i], err_msg=name)
     far = Grasp(spatial.points[0], spatial.normals[0], 0.5, torque_scale=1e104)
     for grasp in (far, far.reshape(1)):  # the torque-arm range, one grasp and a batch of one
-        with pytest.raises(ValueError, match="torque_scale times the largest contact distance"):
+        with pytest.raises(ValueError, match="^torque_scale times the largest contact distance"):
             to_unit_free(grasp)
 
 

@@ -108,9 +108,9 @@ def test_the_accurate_preset_is_its_options():
     assert preset.options["preset"] == "accurate" and preset.options["cone"] == "single"
     paper = evaluate(g, preset="paper")
     np.testing.assert_array_equal(paper.quality, evaluate(g).quality)
-    with pytest.raises(ValueError, match="preset"):
+    with pytest.raises(ValueError, match="^preset"):
         evaluate(g, preset="accurate", refine=True)
-    with pytest.raises(ValueError, match="preset"):
+    with pytest.raises(ValueError, match="^preset"):
         evaluate(g, preset="fast")
 
 
