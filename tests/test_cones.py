@@ -159,7 +159,8 @@ def test_the_tight_model_needs_a_small_minimum_force():
         ([(1.0, -0.2, 0.5)], r"semi-axes \(tangential, normal\) must be > 0"),
         ([(1.0, np.nan, 0.5)], r"finite"),
         ([("a", 1, 2)], r"cone must be an array of real numbers; got"),
-        (3.0, r"cone must be one of"),
+        (3.0, r"^cone must be one of .* triples; got float\.$"),
+        ([(1.0, 0.2, 0.5)] * 17, r"^cone must list at most 16 ellipsoids; got 17\.$"),
     ],
 )
 def test_bad_cone_models_are_rejected(cone, message):

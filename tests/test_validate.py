@@ -24,3 +24,14 @@ def test_anything_else_is_refused_by_name_and_kind(value):
         require_positive_float(value, "width", "length")
     with pytest.raises(ValueError, match=r"^friction must be a finite number > 0; got "):
         require_positive_float(value, "friction")
+
+
+def test_seeds_are_integers_from_zero_and_none_only_where_allowed():
+    from ellipgrasp._validate import require_seed
+
+    assert require_seed(0) == 0 and require_seed(np.int64(12), "rng") == 12 and require_seed(None, allow_none=True) is None
+    for value in (None, -1, 1.0, True, "3"):
+        with pytest.raises(ValueError, match=r"^seed must be an integer >= 0; got "):
+            require_seed(value)
+    with pytest.raises(ValueError, match=r"^rng must be an integer >= 0; got -2\.$"):
+        require_seed(-2, "rng", allow_none=True)
