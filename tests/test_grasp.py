@@ -217,3 +217,54 @@ def test_a_planar_contact_takes_no_tangents():
 def test_bad_tangents_are_named(tangents, message):
     with pytest.raises(ValueError, match=message):
         Grasp([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]], [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]], 0.5, tangents=tangents)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(contact="soft"), "torsion must be given for soft contacts (mu_tau, torque per unit normal force, in length "
+                           "units); got contact='soft' without torsion."),
+    (dict(contact="gel"), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); got 'gel'."),
+    (dict(contact=["soft", "hard"]), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); "
+                                     "got ['soft', 'hard']."),
+    (dict(contact=3), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); got 3."),
+    (dict(torsion=0.01), "torsion applies to soft contacts only; got torsion > 0 with contact='hard' (use contact='soft')."),
+    (dict(contact="soft", torsion=-0.1), "torsion must be >= 0 (length units); got a negative value."),
+    (dict(contact="soft", torsion=np.nan), "torsion must be finite; got NaN or inf."),
+    (dict(friction=2e6), "friction must be <= 1e+06 (a cone of half-angle 90 degrees to within 1e-6 rad); got 2e+06."),
+    (dict(torque_scale=1e300, points=[[1e10, 0, 0], [-1.0, 0, 0], [0, 1.0, 0]]),
+     "points, center and torque_scale must keep torque_scale * (points - center) within float64's range "
+     "(|x| < 1.8e308); got an overflow."),
+    (dict(torque_scale=1e300, contact="soft", torsion=1e10),
+     "torsion and torque_scale must keep torque_scale * torsion within float64's range; got an overflow."),
+    (dict(normals=[[-1.0 - 1.2e-6, 0, 0]] + N3[1:]),
+     "normals must be unit vectors (within 1e-06); got a length off by 1.2e-06."),
+])
+def test_contact_kinds_force_limits_and_overflows_are_named(kwargs, message):
+    args = dict(points=P3, normals=N3, friction=0.5)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        Grasp(**args)
+
+
+def test_the_limits_themselves_are_accepted():
+    """friction exactly 1e6, a normal 0.9e-6 off unit length (renormalised), torsion 0 on a hard
+    contact, a zero min_force; a planar soft contact is refused by name; mixed kinds store 0 for the
+    hard contacts whatever torsion says."""
+    grasp = Grasp(P3, [[-1.0 - 0.9e-6, 0, 0]] + N3[1:], 1e6, torsion=0.0, min_force=0.0)
+    assert float(grasp.friction[0]) == 1e6 and not grasp.has_soft_contacts
+    np.testing.assert_allclose(grasp.normals[0], [-1.0, 0.0, 0.0], rtol=0, atol=1e-16)
+    mixed = Grasp(P3, N3, 0.5, contact=["soft", "hard", "soft"], torsion=[0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(mixed.torsion, [0.1, 0.0, 0.3])
+    np.testing.assert_array_equal(mixed.soft, [True, False, True])
+    with pytest.raises(ValueError, match=r"^contact must be 'hard' for planar grasps; a planar contact has no torsion "
+                                         r"about its normal\.$"):
+        Grasp([[0, 1.0], [0, -1.0]], [[0, -1.0], [0, 1.0]], 0.5, contact="soft", torsion=0.01)
+
+
+def test_default_tangents_project_the_first_least_aligned_axis():
+    """t1 = normalise(e - (e . n) n) for e the axis least aligned with n, the first on ties:
+    (1, 1, 1) / sqrt 3 ties all three, so e = x and t1 = (2, -1, -1) / sqrt 6; (0.6, 0.8, 0) takes z;
+    (0.8, -0.6, 0.0) also z; (0, 0.6, -0.8) takes x; in batches of any shape."""
+    normals = np.array([[1.0, 1.0, 1.0] / np.sqrt(3.0), [0.6, 0.8, 0.0], [0.8, -0.6, 0.0], [0.0, 0.6, -0.8]])
+    expected = np.array([[2.0, -1.0, -1.0] / np.sqrt(6.0), [0, 0, 1.0], [0, 0, 1.0], [1.0, 0, 0]])
+    np.testing.assert_allclose(default_tangents(normals), expected, atol=1e-15)
+    np.testing.assert_allclose(default_tangents(normals.reshape(2, 2, 3)), expected.reshape(2, 2, 3), atol=1e-15)
