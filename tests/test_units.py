@@ -1,13 +1,14 @@
 """Unit-free evaluation's scales: the power of two nearest a value (in ratio), the torque arm bound."""
 
 import math
+import re
 from fractions import Fraction
 
 import numpy as np
 import pytest
 
 from ellipgrasp import Grasp
-from ellipgrasp.units import MAX_TORQUE_ARM, power_of_two, to_unit_free
+from ellipgrasp.units import MAX_TORQUE_ARM, power_of_two, to_unit_free, unit_scales
 
 
 def _nearest_power_of_two(value: float) -> float:
@@ -73,3 +74,66 @@ def test_normalised_moves_the_reference_point_to_the_origin_and_divides_by_the_s
     np.testing.assert_array_equal(unit.min_force, np.broadcast_to([0.125, 0.0, 0.25], batch + (3,)))
     np.testing.assert_array_equal(unit.torsion, np.full(batch + (3,), 0.25))
     np.testing.assert_array_equal(unit.normals, normals)
+
+
+def _pair(max_force, min_force=0.0, batch=()):
+    points = np.broadcast_to([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], batch + (3, 3))
+    normals = np.broadcast_to([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]], batch + (3, 3))
+    return Grasp(points, normals, 0.5, max_force, min_force)
+
+
+@pytest.mark.parametrize("batch", [(), (2,)])
+def test_force_bounds_are_refused_outside_their_range_and_spread(batch):
+    """max_force within [1e-300, 1e300] (the ends included), other bounds within a factor 1e250 of
+    the grasp's largest; each refusal names the bound and what it got; one grasp and a batch alike."""
+    for ok in ([1e-300] * 3, [1e300] * 3, [1.0, 2e-250, 1.0], [4.0, 4.0, 4.0]):
+        F, _ = unit_scales(_pair(ok, batch=batch))
+        assert np.all(F == _nearest_power_of_two(max(ok)))
+    unit_scales(_pair(1.0, [0.0, 2e-250, 0.5], batch))
+    for bad, low, high in (([5e-301] * 3, "5e-301", "5e-301"), ([2e300] * 3, "2e+300", "2e+300")):
+        with pytest.raises(ValueError, match=r"^max_force must lie within \[1e-300, 1e\+300\] \(float64's range with room "
+                                             rf"for the computation\); got {re.escape(low)} \.\. {re.escape(high)}\.$"):
+            unit_scales(_pair(bad, batch=batch))
+    with pytest.raises(ValueError, match=r"^max_force must lie within a factor 1e\+250 of the grasp's largest max_force; "
+                                         r"got 5e-251 beside 1\.$"):
+        unit_scales(_pair([1.0, 5e-251, 1.0], batch=batch))
+    with pytest.raises(ValueError, match=r"^min_force must lie within a factor 1e\+250 of the grasp's largest max_force; "
+                                         r"got 5e-251 beside 1\.$"):
+        unit_scales(_pair(1.0, [0.0, 5e-251, 0.5], batch))
+
+
+def test_the_spread_is_measured_against_each_grasps_own_largest_bound():
+    """In a batch, a grasp's small bound is compared with its own largest max_force, not the batch's:
+    1e-200 beside 1 is fine even where another grasp of the batch has 1e100; 1e-200 beside 1e100 is not."""
+    points = np.broadcast_to([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], (2, 2, 3))
+    normals = np.broadcast_to([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], (2, 2, 3))
+    F, L = unit_scales(Grasp(points, normals, 0.5, [[1.0, 1e-200], [1e100, 1e100]]))
+    np.testing.assert_array_equal(F, [1.0, _nearest_power_of_two(1e100)])
+    np.testing.assert_array_equal(L, [1.0, 1.0])
+    with pytest.raises(ValueError, match=r"^max_force must lie within a factor 1e\+250 of the grasp's largest max_force; "
+                                         r"got 1e-200 beside 1e\+100\.$"):
+        unit_scales(Grasp(points, normals, 0.5, [[1.0, 1.0], [1e100, 1e-200]]))
+
+
+@pytest.mark.parametrize("width", [1, 2, 5, 32, 33, 40])
+@pytest.mark.parametrize("lead", [(), (0,), (3,), (2, 3)])
+def test_row_maxima_are_numpys(width, lead):
+    """The column loop (short rows) and numpy's reduction (long ones) give np.max over the last axes."""
+    from ellipgrasp.units import _row_max
+
+    values = np.random.default_rng(width).normal(size=lead + (width,))
+    np.testing.assert_array_equal(_row_max(values, 1), np.max(values, axis=-1))
+    grid = np.random.default_rng(width + 1).normal(size=lead + (width, 3))
+    np.testing.assert_array_equal(_row_max(grid, 2), np.max(grid, axis=(-2, -1)))
+
+
+def test_batch_wide_scales_share_the_batchs_largest_force():
+    """batch_wide=True: one force scale, the power of two nearest the batch's largest max_force; the
+    length scale stays per grasp (the largest |coordinate| of points - center)."""
+    points = np.array([[[3.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], [[0.1, 0.0, 0.0], [0.0, -0.2, 0.0]]])
+    normals = np.array([[[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    grasp = Grasp(points, normals, 0.5, [[1.0, 2.0], [100.0, 3.0]])
+    F, L = unit_scales(grasp, batch_wide=True)
+    np.testing.assert_array_equal(F, [128.0, 128.0])
+    np.testing.assert_array_equal(L, [4.0, 0.25])
+    np.testing.assert_array_equal(unit_scales(grasp)[0], [2.0, 128.0])
