@@ -1,10 +1,12 @@
 """The polyhedral baseline: closed-form epsilons, LP = hull, sandwiches, flat hulls."""
 
+import re
+
 import numpy as np
 import pytest
 
 from ellipgrasp import Grasp, evaluate, polyhedral_epsilon, polyhedral_force_closure
-from ellipgrasp.methods.polyhedral import hull_epsilon, l1_signed_distance, lp_force_closure
+from ellipgrasp.methods.polyhedral import checked_sides, hull_epsilon, l1_signed_distance, lp_force_closure
 from ellipgrasp.studies.paper import planar_study_grasp, switching_angle
 from ellipgrasp.testing import planar_pair, random_grasps, random_rotation
 
@@ -355,3 +357,31 @@ def test_defaults_are_the_minkowski_sum_and_the_hull_limit():
     assert checked_sides(g, 6, "linf", hull=False) == 6
     with pytest.raises(ValueError, match=r"^sides applies to spatial grasps only .*; got sides=6 for a planar grasp"):
         checked_sides(planar_pair(), 6, "linf")
+
+
+def _ring(m, dim=3, **kwargs):
+    """m contacts round a circle in the xy plane, normals pointing in."""
+    angle = 2.0 * np.pi * np.arange(m) / m
+    points = np.stack([np.cos(angle), np.sin(angle)] + ([np.zeros(m)] if dim == 3 else []), axis=-1)
+    return Grasp(points, -points, 0.5, 2.0, **kwargs)
+
+
+@pytest.mark.parametrize("grasp, V", [
+    (_ring(8), 7),  # 6 edge tops and the apex
+    (_ring(6, min_force=0.5), 12),  # both ends of 6 edges
+    (_ring(7, contact="soft", torsion=0.01), 9),  # and the two torsion edges
+    (_ring(5, min_force=0.5, contact="soft", torsion=0.01), 16),  # at both force bounds
+    (_ring(13, dim=2), 3),  # a planar cone: 2 edge tops and the apex
+    (_ring(10, dim=2, min_force=0.5), 4),
+])
+def test_hull_points_are_counted_from_the_pyramid_vertices(grasp, V):
+    """V^m hull points (L-inf) with V by the contact kind and min_force; over MAX_HULL_POINTS the
+    refusal gives m, V and the count; the L1 hull has only V m points; default sides 6."""
+    m = grasp.contact_count
+    sides = None if grasp.dim == 2 else 6
+    message = (f"sides: {m} contacts with {V} pyramid vertices each give {V**m:,} hull points per grasp (norm 'linf'); "
+               "at most 1,000,000: use fewer sides or contacts, norm='l1', or the polyhedral method's test='lp' (no hull).")
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        checked_sides(grasp, sides, "linf")
+    assert checked_sides(grasp, None, "l1") == 6
+    assert checked_sides(grasp, None, "linf", hull=False) == 6
