@@ -49,14 +49,25 @@ def test_method_options_lists_defaults():
     """method_options reports each method's options and defaults."""
     assert method_options("polyhedral")["sides"] is None  # None: 6 sides for spatial grasps
     assert method_options("ellipsoid")["confocal"] == "exact"
+    assert method_options("polyhedral") == {"sides": None, "norm": "linf", "space": "wrench", "test": "hull",
+                                            "circumscribed": False}
+    assert method_options("sound") == {"space": "wrench", "inner": "all", "scaling_rounds": 8, "kernel": "auto"}
+    assert list(method_options("exact")) == ["norm", "space", "samples", "starts", "rounds", "polish", "bound", "sides",
+                                             "seed", "kernel"]
+    assert list(method_options("ellipsoid")) == ["cone", "space", "confocal", "early_rejection", "kernel", "weights",
+                                                 "scaling", "refine", "preset"]
+    options = method_options("sound")
+    options["space"] = "force"  # a copy: the next call is unchanged
+    assert method_options("sound")["space"] == "wrench"
 
 
 @pytest.mark.parametrize(
     "method, options, message",
     [
-        ("simplex", {}, r"method must be one of 'ellipsoid' \| 'polyhedral' \| 'exact' \| 'sound'; got 'simplex'"),
+        ("simplex", {}, r"method must be one of 'ellipsoid' \| 'polyhedral' \| 'exact' \| 'sound'; got 'simplex'\.$"),
         ("ellipsoid", {"sides": 8},
-         r"option 'sides' is not an option of method 'ellipsoid'; expected one of: cone, space, confocal"),
+         r"option 'sides' is not an option of method 'ellipsoid'; expected one of: cone, space, confocal, early_rejection, "
+         r"kernel, weights, scaling, refine, preset\.$"),
         ("polyhedral", {"cone": "paper"}, r"option 'cone' is not an option of method 'polyhedral'"),
         ("ellipsoid", {"space": "torque"}, r"space must be one of 'wrench' \| 'force'; got 'torque'"),
         ("ellipsoid", {"confocal": "approx"}, r"confocal must be one of 'exact' \| 'paper'"),
@@ -69,7 +80,7 @@ def test_method_options_lists_defaults():
 )
 def test_bad_methods_and_options_are_rejected(method, options, message):
     """Unknown methods, options and option values raise ValueError naming them."""
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match="^" + message):
         evaluate(random_grasps(1, 3), method, **options)
 
 
@@ -135,3 +146,12 @@ def test_summary_is_plain_python_of_the_batch_values():
         assert isinstance(summary[key], list) and summary[key] == getattr(ev, key).tolist(), key
     assert "combinations" not in summary
     assert json.loads(json.dumps(summary)) == summary
+
+
+def test_the_first_unknown_option_in_sorted_order_is_named():
+    with pytest.raises(ValueError, match=r"^option 'alpha' is not an option of method 'sound'; expected one of: space, "
+                                         r"inner, scaling_rounds, kernel\.$"):
+        evaluate(random_grasps(1, 3), "sound", zeta=1, alpha=2, space="wrench")
+    with pytest.raises(ValueError, match=r"^method must be one of 'ellipsoid' \| 'polyhedral' \| 'exact' \| 'sound'; "
+                                         r"got 'qp'\.$"):
+        method_options("qp")
