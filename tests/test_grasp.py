@@ -74,6 +74,12 @@ def test_indexing_and_reshape_keep_values():
     np.testing.assert_array_equal(g[4].points, g.points[4])
     np.testing.assert_array_equal(g[4].friction, g.friction[4])
     np.testing.assert_array_equal(g.reshape(2, 3).normals[1, 2], g.normals[5])
+    for shaped in (g.reshape((2, 3)), g.reshape(-1, 3), g.reshape(3, 2).reshape([2, 3])):
+        assert shaped.batch_shape == (2, 3)
+        np.testing.assert_array_equal(shaped.friction[1, 0], g.friction[3])
+        np.testing.assert_array_equal(shaped.torque_scale, np.ones((2, 3)))
+    assert g.reshape(6) is g and g[:1].reshape().batch_shape == () and g[:1].reshape(()).batch_shape == ()
+    np.testing.assert_array_equal(g[2:3].reshape().points, g.points[2])
     with pytest.raises(IndexError, match="^a single grasp has no batch dimension to index\\.$"):
         g[0][0]
 

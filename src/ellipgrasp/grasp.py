@@ -229,8 +229,9 @@ class Grasp:
         return new
 
     def reshape(self, *shape: int) -> Grasp:
-        """The same grasps with another batch shape."""
-        if len(shape) == 1 and isinstance(shape[0], tuple):
+        """The same grasps with another batch shape: ``reshape(2, 3)``, ``reshape((2, 3))`` or a list, as numpy
+        takes it (-1 for the rest; no arguments for one grasp)."""
+        if len(shape) == 1 and isinstance(shape[0], (tuple, list)):
             shape = shape[0]
         if tuple(shape) == self.batch_shape:
             return self
