@@ -274,3 +274,21 @@ def test_default_tangents_project_the_first_least_aligned_axis():
     expected = np.array([[2.0, -1.0, -1.0] / np.sqrt(6.0), [0, 0, 1.0], [0, 0, 1.0], [1.0, 0, 0]])
     np.testing.assert_allclose(default_tangents(normals), expected, atol=1e-15)
     np.testing.assert_allclose(default_tangents(normals.reshape(2, 2, 3)), expected.reshape(2, 2, 3), atol=1e-15)
+
+
+def test_indexed_and_reshaped_grasps_hold_read_only_c_contiguous_arrays():
+    """Every stored array of grasp[::2], grasp[mask], grasp[:, 1] and a reshape is C-contiguous (the
+    kernels take raw buffers) and read-only, like the constructor's, and holds the indexed values."""
+    rng = np.random.default_rng(4)
+    n = rng.normal(size=(4, 3, 3, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    g = Grasp(rng.normal(size=(4, 3, 3, 3)), n, rng.uniform(0.2, 1.0, size=(4, 3, 3)), center=rng.normal(size=(4, 3, 3)),
+              torque_scale=rng.uniform(0.5, 2.0, size=(4, 3)))
+    names = ("points", "normals", "friction", "max_force", "min_force", "torque_scale", "center", "tangents", "torsion")
+    mask = np.array([True, False, True, True])
+    for part, index in ((g[::2], np.s_[::2]), (g[mask], mask), (g[:, 1], np.s_[:, 1]), (g.reshape(3, 4), None)):
+        for name in names:
+            array = getattr(part, name)
+            assert array.flags.c_contiguous and not array.flags.writeable, name
+            if index is not None:
+                np.testing.assert_array_equal(array, getattr(g, name)[index], err_msg=name)
