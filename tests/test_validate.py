@@ -1,5 +1,6 @@
 """The argument checks every public entry point shares: what they accept, and their messages."""
 
+import re
 from fractions import Fraction
 
 import numpy as np
@@ -35,3 +36,20 @@ def test_seeds_are_integers_from_zero_and_none_only_where_allowed():
             require_seed(value)
     with pytest.raises(ValueError, match=r"^rng must be an integer >= 0; got -2\.$"):
         require_seed(-2, "rng", allow_none=True)
+
+
+def test_integers_lie_between_their_bounds_both_included():
+    from ellipgrasp._validate import require_int, require_positive_int
+
+    assert require_int(1, "count") == 1 and require_int(np.int32(360), "sides", 3, 360) == 360
+    assert require_int(3, "sides", 3, 360) == 3 and require_positive_int(1, "rounds") == 1
+    assert type(require_int(np.int64(5), "count")) is int
+    for value, minimum, maximum, message in ((0, 1, None, "count must be an integer >= 1; got 0."),
+                                             (361, 3, 360, "count must be an integer between 3 and 360; got 361."),
+                                             (2, 3, 10_000, "count must be an integer between 3 and 10,000; got 2."),
+                                             (2.0, 1, None, "count must be an integer >= 1; got 2.0."),
+                                             (True, 1, None, "count must be an integer >= 1; got True.")):
+        with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+            require_int(value, "count", minimum, maximum)
+    with pytest.raises(ValueError, match=r"^count must be an integer >= 1; got 0\.$"):
+        require_int(0, "count")
