@@ -171,3 +171,9 @@ def test_contact_wrenches_are_force_and_scaled_moment():
     planar = Grasp([[1.0, 2.0], [-1.0, 0.0]], [[-1.0, 0.0], [1.0, 0.0]], 0.5, torque_scale=2.0, center=[0.0, 1.0])
     np.testing.assert_allclose(contact_wrenches(planar, np.array([[[0.0, 1.0]], [[1.0, 0.0]]])),
                                [[[0, 1, 2.0 * 1.0]], [[1, 0, 2.0 * 1.0]]])
+
+
+@pytest.mark.parametrize("function", [grasp_maps, torsion_wrenches, circular_maps, rank_deficient])
+def test_every_map_names_the_space_it_refuses(function):
+    with pytest.raises(ValueError, match=r"^space must be one of 'wrench' \| 'force'; got 'torque'\.$"):
+        function(_soft_pair(), "torque")
