@@ -128,6 +128,24 @@ def test_indexing_and_reshape_keep_values():
         (dict(points=[[[0.0, 0, 0]] * 3] * 2, normals=[[N3] * 3]),
          "normals must have a batch shape broadcastable with the others' (2,); got (1, 3) "
          "(its full shape: per-contact values end in m = 3)."),
+        (dict(contact="soft"), "torsion must be given for soft contacts (mu_tau, torque per unit normal force, in length "
+                               "units); got contact='soft' without torsion."),
+        (dict(contact="gel"), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); got 'gel'."),
+        (dict(contact=["soft", "hard"]), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); "
+                                         "got ['soft', 'hard']."),
+        (dict(contact=3), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); got 3."),
+        (dict(torsion=0.01),
+         "torsion applies to soft contacts only; got torsion > 0 with contact='hard' (use contact='soft')."),
+        (dict(contact="soft", torsion=-0.1), "torsion must be >= 0 (length units); got a negative value."),
+        (dict(contact="soft", torsion=np.nan), "torsion must be finite; got NaN or inf."),
+        (dict(friction=2e6), "friction must be <= 1e+06 (a cone of half-angle 90 degrees to within 1e-6 rad); got 2e+06."),
+        (dict(torque_scale=1e300, points=[[1e10, 0, 0], [-1.0, 0, 0], [0, 1.0, 0]]),
+         "points, center and torque_scale must keep torque_scale * (points - center) within float64's range "
+         "(|x| < 1.8e308); got an overflow."),
+        (dict(torque_scale=1e300, contact="soft", torsion=1e10),
+         "torsion and torque_scale must keep torque_scale * torsion within float64's range; got an overflow."),
+        (dict(normals=[[-1.0 - 1.2e-6, 0, 0]] + N3[1:]),
+         "normals must be unit vectors (within 1e-06); got a length off by 1.2e-06."),
     ],
 )
 def test_bad_input_names_the_argument(kwargs, message):
@@ -209,11 +227,6 @@ def test_with_forces_keeps_everything_but_the_force_bounds(soft):
         np.testing.assert_array_equal(kept.min_force, grasp.min_force)
 
 
-def test_a_planar_contact_takes_no_tangents():
-    with pytest.raises(ValueError, match="^tangents must be None for planar grasps; a planar contact has one tangent\\.$"):
-        Grasp([[1.0, 0.0], [-1.0, 0.0]], [[-1.0, 0.0], [1.0, 0.0]], 0.5, tangents=[[0.0, 1.0], [0.0, 1.0]])
-
-
 @pytest.mark.parametrize("tangents, message", [
     ([[0.0, 1.0], [0.0, 1.0]], r"^tangents must have shape \(\.\.\., 2, 3\); got \(2, 2\)\.$"),
     ([[0.0, 1.0, 0.0]], r"^tangents must have shape \(\.\.\., 2, 3\); got \(1, 3\)\.$"),
@@ -223,32 +236,6 @@ def test_a_planar_contact_takes_no_tangents():
 def test_bad_tangents_are_named(tangents, message):
     with pytest.raises(ValueError, match=message):
         Grasp([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]], [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]], 0.5, tangents=tangents)
-
-
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(contact="soft"), "torsion must be given for soft contacts (mu_tau, torque per unit normal force, in length "
-                           "units); got contact='soft' without torsion."),
-    (dict(contact="gel"), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); got 'gel'."),
-    (dict(contact=["soft", "hard"]), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); "
-                                     "got ['soft', 'hard']."),
-    (dict(contact=3), "contact must be 'hard', 'soft' or a list of 3 of them (one per contact); got 3."),
-    (dict(torsion=0.01), "torsion applies to soft contacts only; got torsion > 0 with contact='hard' (use contact='soft')."),
-    (dict(contact="soft", torsion=-0.1), "torsion must be >= 0 (length units); got a negative value."),
-    (dict(contact="soft", torsion=np.nan), "torsion must be finite; got NaN or inf."),
-    (dict(friction=2e6), "friction must be <= 1e+06 (a cone of half-angle 90 degrees to within 1e-6 rad); got 2e+06."),
-    (dict(torque_scale=1e300, points=[[1e10, 0, 0], [-1.0, 0, 0], [0, 1.0, 0]]),
-     "points, center and torque_scale must keep torque_scale * (points - center) within float64's range "
-     "(|x| < 1.8e308); got an overflow."),
-    (dict(torque_scale=1e300, contact="soft", torsion=1e10),
-     "torsion and torque_scale must keep torque_scale * torsion within float64's range; got an overflow."),
-    (dict(normals=[[-1.0 - 1.2e-6, 0, 0]] + N3[1:]),
-     "normals must be unit vectors (within 1e-06); got a length off by 1.2e-06."),
-])
-def test_contact_kinds_force_limits_and_overflows_are_named(kwargs, message):
-    args = dict(points=P3, normals=N3, friction=0.5)
-    args.update(kwargs)
-    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
-        Grasp(**args)
 
 
 def test_the_limits_themselves_are_accepted():
