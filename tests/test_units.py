@@ -76,7 +76,7 @@ def test_normalised_moves_the_reference_point_to_the_origin_and_divides_by_the_s
     np.testing.assert_array_equal(unit.normals, normals)
 
 
-def _pair(max_force, min_force=0.0, batch=()):
+def _three_contacts(max_force, min_force=0.0, batch=()):
     points = np.broadcast_to([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], batch + (3, 3))
     normals = np.broadcast_to([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]], batch + (3, 3))
     return Grasp(points, normals, 0.5, max_force, min_force)
@@ -87,19 +87,19 @@ def test_force_bounds_are_refused_outside_their_range_and_spread(batch):
     """max_force within [1e-300, 1e300] (the ends included), other bounds within a factor 1e250 of
     the grasp's largest; each refusal names the bound and what it got; one grasp and a batch alike."""
     for ok in ([1e-300] * 3, [1e300] * 3, [1.0, 2e-250, 1.0], [4.0, 4.0, 4.0]):
-        F, _ = unit_scales(_pair(ok, batch=batch))
+        F, _ = unit_scales(_three_contacts(ok, batch=batch))
         assert np.all(F == _nearest_power_of_two(max(ok)))
-    unit_scales(_pair(1.0, [0.0, 2e-250, 0.5], batch))
+    unit_scales(_three_contacts(1.0, [0.0, 2e-250, 0.5], batch))
     for bad, low, high in (([5e-301] * 3, "5e-301", "5e-301"), ([2e300] * 3, "2e+300", "2e+300")):
         with pytest.raises(ValueError, match=r"^max_force must lie within \[1e-300, 1e\+300\] \(float64's range with room "
                                              rf"for the computation\); got {re.escape(low)} \.\. {re.escape(high)}\.$"):
-            unit_scales(_pair(bad, batch=batch))
+            unit_scales(_three_contacts(bad, batch=batch))
     with pytest.raises(ValueError, match=r"^max_force must lie within a factor 1e\+250 of the grasp's largest max_force; "
                                          r"got 5e-251 beside 1\.$"):
-        unit_scales(_pair([1.0, 5e-251, 1.0], batch=batch))
+        unit_scales(_three_contacts([1.0, 5e-251, 1.0], batch=batch))
     with pytest.raises(ValueError, match=r"^min_force must lie within a factor 1e\+250 of the grasp's largest max_force; "
                                          r"got 5e-251 beside 1\.$"):
-        unit_scales(_pair(1.0, [0.0, 5e-251, 0.5], batch))
+        unit_scales(_three_contacts(1.0, [0.0, 5e-251, 0.5], batch))
 
 
 def test_the_spread_is_measured_against_each_grasps_own_largest_bound():
