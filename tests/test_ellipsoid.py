@@ -364,3 +364,20 @@ def test_force_space_ellipsoids_are_the_force_rows_of_the_wrench_ones():
     np.testing.assert_array_equal(force_combos, combos)
     np.testing.assert_allclose(force_c, wrench_c[..., :3], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(force_S, wrench_S[..., :3, :3], rtol=1e-12, atol=1e-15)
+
+
+def test_combinations_are_every_choice_in_lexicographic_order_up_to_the_cap():
+    """combinations(m, k): the k^m rows of itertools.product, combination 0 every contact's first
+    ellipsoid; 2^16 = 4^8 = 65,536 (the cap itself) accepted, 2^17 and 3^11 refused by name."""
+    import itertools
+
+    from ellipgrasp.methods.gws import combinations
+
+    for m, k in ((1, 1), (3, 2), (2, 3), (4, 1)):
+        np.testing.assert_array_equal(combinations(m, k), np.array(list(itertools.product(range(k), repeat=m))))
+    assert combinations(16, 2).shape == (65_536, 16)
+    assert combinations(8, 4).shape == (65_536, 8)
+    for m, k in ((17, 2), (11, 3)):
+        with pytest.raises(ValueError, match=rf"^cone: {m} contacts with {k} ellipsoids each give {k}\^{m} combinations; "
+                           r"at most 65,536 \(use fewer contacts or cone='single'\)\.$"):
+            combinations(m, k)

@@ -36,6 +36,29 @@ def test_antipodal_soft_pair_exact_epsilon_closed_form():
         assert inscribed <= expected * (1 + 1e-9) <= circumscribed * (1 + 1e-6)
 
 
+@pytest.mark.parametrize("cone, semi_axes", [("single", [MU * F / np.sqrt(2.0)]),
+                                              ("paper", [MU * F / np.sqrt(2.0), F])])
+def test_a_soft_contacts_torsion_adds_its_term_to_each_ellipsoids_shape(cone, semi_axes):
+    """contact_terms of a soft contact: the hard contact's shapes plus ``(a torsion / mu)^2 w w^T``,
+    ``w = [0, gamma n]``, with a each ellipsoid's tangential semi-axis in closed form (single model,
+    min_force 0: o = 3/4 F, c = F / 4, a = mu sqrt(o^2 - c^2) = mu F / sqrt 2; paper model:
+    mu F / sqrt 2 and F); the centres do not change."""
+    from ellipgrasp.cones import resolve_cone
+    from ellipgrasp.methods.gws import contact_terms
+
+    torsion, gamma = 0.03, 2.0
+    soft, hard = pair(torsion, 0.4, gamma=gamma), pair(torsion, 0.4, contact="hard", gamma=gamma)
+    model = resolve_cone(cone)
+    soft_c, soft_S = contact_terms(soft, model)
+    hard_c, hard_S = contact_terms(hard, model)
+    np.testing.assert_array_equal(soft_c, hard_c)
+    for i in range(2):
+        w = np.concatenate([np.zeros(3), gamma * soft.normals[i]])
+        for k, a in enumerate(semi_axes):
+            expected = hard_S[i, k] + (a * torsion / MU) ** 2 * np.outer(w, w)
+            np.testing.assert_allclose(soft_S[i, k], expected, rtol=1e-12, atol=1e-15)
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_soft_pair_closes_exactly_when_the_chord_is_in_both_cones(method):
     """Force closure of two soft contacts on a sphere iff the chord lies inside both friction cones

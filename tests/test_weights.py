@@ -9,7 +9,7 @@ from ellipgrasp.cones import resolve_cone
 from ellipgrasp.methods._kernels.scalings import compiled_weights
 from ellipgrasp.methods._weights import FLOOR, optimal_weights
 from ellipgrasp.methods.ellipsoid import best_scalings
-from ellipgrasp.methods.gws import combinations, contact_terms
+from ellipgrasp.methods.gws import combinations, contact_terms, weighted_ellipsoids
 from ellipgrasp.testing import random_grasps
 
 
@@ -88,6 +88,37 @@ def test_optimal_weights_through_the_kernels_equal_the_reference(cone):
     slow_early = evaluate(g, cone=cone, weights="optimal", early_rejection=True, kernel="numpy")
     np.testing.assert_array_equal(early.force_closure, slow_early.force_closure)
     np.testing.assert_allclose(early.quality, slow_early.quality, rtol=1e-6, atol=1e-9)
+
+
+def test_the_numpy_reference_never_calls_the_compiled_weights(monkeypatch):
+    """The reference is what the kernels are held to, so it must not run them: with the compiled
+    weights made to fail, ``kernel="numpy"`` still answers, and equals the unpatched answer."""
+    g = random_grasps(20, 4, seed=75, friction=0.6)
+    expected = evaluate(g, cone="single", weights="optimal", kernel="numpy")
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the numpy reference called the compiled weights")
+
+    monkeypatch.setattr("ellipgrasp.methods._kernels.scalings.compiled_weights", refuse)
+    for early in (False, True):
+        slow = evaluate(g, cone="single", weights="optimal", kernel="numpy", early_rejection=early)
+        np.testing.assert_array_equal(slow.force_closure, expected.force_closure)
+    np.testing.assert_array_equal(evaluate(g, cone="single", weights="optimal", kernel="numpy").quality, expected.quality)
+
+
+@pytest.mark.parametrize("weights", ["uniform", "optimal"])
+def test_the_combination_ellipsoids_through_the_kernels_equal_the_reference(weights):
+    """weighted_ellipsoids with the compiled weights: the same centres, A^-1 to 1e-10 and the same
+    level (1 for the optimal weights, m for Eq. 13) as with the numpy ones."""
+    g = random_grasps(30, 4, seed=76, friction=0.6)
+    cone = resolve_cone("single")
+    centers, shapes = contact_terms(g, cone)
+    combos = combinations(4, cone.count)
+    c, A_inv, level = weighted_ellipsoids(centers, shapes, combos, weights)
+    fast_c, fast_A_inv, fast_level = weighted_ellipsoids(centers, shapes, combos, weights, "numba")
+    assert level == fast_level == (1.0 if weights == "optimal" else 4.0)
+    np.testing.assert_array_equal(fast_c, c)
+    np.testing.assert_allclose(fast_A_inv, A_inv, rtol=1e-10, atol=1e-12 * np.abs(A_inv).max())
 
 
 @pytest.mark.parametrize("weights", ["uniform", "optimal"])
