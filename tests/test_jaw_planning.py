@@ -231,6 +231,21 @@ def test_a_plan_out_of_time_returns_the_best_of_its_first_batch():
     assert not np.allclose(first.grasps[0].grasp.points, other.grasps[0].grasp.points)
 
 
+def test_a_fixed_round_plan_is_the_same_for_the_same_seed():
+    """Every random draw of a plan (the first batch, each round's fresh batch and children) comes from
+    its seed: two plans with one seed pick the same grasps, round after round."""
+    obj = resolve_object("capsule")
+
+    def plan():
+        return plan_jaw_grasps(obj, max_width=0.2, rounds=4, batch=64, parents=2, children=2, top=8, check=False,
+                               objective="dmin", seed=5)
+
+    first, again = plan(), plan()
+    assert first.evaluated == again.evaluated
+    assert [p.jaw for p in first.grasps] == [p.jaw for p in again.grasps]
+    np.testing.assert_array_equal([p.quality for p in first.grasps], [p.quality for p in again.grasps])
+
+
 def test_a_refined_plan_lists_its_picks_by_exact_epsilon():
     """objective "refined" picks by the refined quality, then lists the picks force closure first, by
     their exact epsilon (each grasp's own, checked above against the public evaluate)."""

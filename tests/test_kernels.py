@@ -88,6 +88,37 @@ def test_kernel_option_errors():
     assert evaluate(g, confocal="paper").options["kernel"] == "numpy"
 
 
+def test_screening_scores_take_float32_contacts_as_their_float64_values():
+    """float32 points and normals are read as the float64 numbers they hold: the scores equal those
+    of the same values given as float64 (the kernels compute in float64 either way)."""
+    from ellipgrasp.methods.compiled import screening_scores
+
+    g = random_grasps(30, 4, seed=91, friction=0.6)
+    points, normals = g.points.astype(np.float32), g.normals.astype(np.float32)
+    for cone in ("paper", "tight"):  # the kernels, and a model they take from the reference
+        args = (0.05, 0.6, 2.0, cone)
+        single, single_fc = screening_scores(points, normals, np.zeros(3, np.float32), *args)
+        double, double_fc = screening_scores(points.astype(np.float64), normals.astype(np.float64), np.zeros(3), *args)
+        assert single.dtype == np.float64
+        np.testing.assert_array_equal(single_fc, double_fc)
+        np.testing.assert_array_equal(single, double)
+
+
+def test_screening_scores_add_no_kernel_signature_to_evaluates():
+    """The search's scores call the kernel evaluate(early_rejection=True) has compiled (read-only,
+    C-contiguous arrays) even when handed writable arrays: a second signature would cost a compilation
+    (about a minute) inside a planner's time budget."""
+    from ellipgrasp.methods._kernels.driver import PATHS
+    from ellipgrasp.methods.compiled import screening_scores
+
+    g = random_grasps(20, 4, seed=92, friction=0.6)
+    evaluate(g, early_rejection=True)
+    before = {name: len(kernel.signatures) for name, kernel in PATHS.items()}
+    screening_scores(np.array(g.points), np.array(g.normals), np.zeros(3), float(g.torque_scale[0]), 0.6,
+                     float(g.max_force[0, 0]))
+    assert {name: len(kernel.signatures) for name, kernel in PATHS.items()} == before
+
+
 def test_screening_scores_are_exact_above_the_floor_and_bounds_below():
     """The planner's scores: without a floor, evaluate(early_rejection=True)'s; with one, the same
     verdicts, the exact d_min at or above it, and below it a value in [d_min, floor); a degenerate
@@ -116,10 +147,12 @@ def test_screening_scores_are_exact_above_the_floor_and_bounds_below():
     assert np.all(exact.quality[above] >= floor)
     below = fc & ~above
     assert np.all((quality[below] >= exact.quality[below] - 1e-12) & (quality[below] < floor))
-    p = np.array([[[0.0, 0, 1.0]] * 4])
-    n = np.array([[[0.0, 0, -1.0]] * 4])
-    q, v = screening_scores(p, n, np.zeros(3), 1.0, 0.5, 5.0)
-    assert np.isnan(q[0]) and not v[0]
+    p = np.concatenate([g.points[:2], [[[0.0, 0, 1.0]] * 4]])  # two grasps beside a degenerate one
+    n = np.concatenate([g.normals[:2], [[[0.0, 0, -1.0]] * 4]])
+    q, v = screening_scores(p, n, obj.center, obj.torque_scale, 0.5, 5.0)
+    assert np.isnan(q[2]) and not v[2]
+    np.testing.assert_allclose(q[:2], exact.quality[:2], rtol=1e-12)  # only the deferred one is NaN
+    np.testing.assert_array_equal(v[:2], exact.force_closure[:2])
 
 
 def test_kernels_agree_with_the_reference_on_nearly_flat_grasps():
