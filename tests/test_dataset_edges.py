@@ -98,3 +98,69 @@ def test_urdf_roll_and_pitch_turn_about_the_fixed_axes(tmp_path, rpy, extents):
     (tmp_path / "r.urdf").write_text(f"<robot><link name='a'><visual><origin rpy='{rpy}'/><geometry>"
                                      "<box size='0.1 0.2 0.3'/></geometry></visual></link></robot>")
     np.testing.assert_allclose(load_urdf(tmp_path / "r.urdf").mesh.extents, extents, atol=1e-12)
+
+
+def test_a_task_that_raises_is_recorded_as_an_error_with_its_place(tmp_path, monkeypatch):
+    """What the Dask engine runs on a worker: run_task's result as it is, or, where it raises
+    anything (a bug), the task's record with status "error" and the exception's type and text."""
+    import ellipgrasp.dataset.engine as engine
+    from ellipgrasp.dataset.labelling import Task
+    from ellipgrasp.dataset.options import DatasetOptions
+    from ellipgrasp.dataset.sources import ObjectSource
+
+    task = Task(ObjectSource("shelf/mug", "/data/mug.obj"), 2, 40, 20, 7, str(tmp_path / "objects" / "mug.2.parquet"),
+                DatasetOptions())
+
+    def boom(given):
+        assert given is task
+        raise RuntimeError("no grasp map")
+
+    monkeypatch.setattr(engine, "run_task", boom)
+    assert engine._guarded(task) == {"object_id": "shelf/mug", "source": "/data/mug.obj", "chunk": 2,
+                                     "file": "mug.2.parquet", "status": "error", "error": "RuntimeError: no grasp map"}
+    monkeypatch.setattr(engine, "run_task", lambda given: {"status": "ok", "task": given})
+    assert engine._guarded(task) == {"status": "ok", "task": task}
+
+
+@pytest.mark.parametrize("max_width, cone", [(None, None), (0.3, "single")])
+def test_planned_parallel_jaw_rows_are_the_jaw_planners_top_grasps(max_width, cone):
+    """plan=True with the parallel gripper: the jaw planner's top ``count`` grasps and their widths,
+    planned with the options' pads, friction, force, rounds and cone (the paper model by default),
+    the task's seed, and an opening of max_width (None: the object's largest extent)."""
+    from ellipgrasp.dataset.labelling import Task, draw_grasps
+    from ellipgrasp.dataset.options import DatasetOptions
+    from ellipgrasp.dataset.sources import ObjectSource
+    from ellipgrasp.mesh import resolve_object
+    from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps
+
+    obj = resolve_object("capsule")
+    options = DatasetOptions(gripper="parallel", plan=True, plan_rounds=2, friction=0.6, max_force=4.0, torsion=0.003,
+                             max_width=max_width, cone=cone)
+    task = Task(ObjectSource("capsule", "capsule"), 0, 0, 3, 11, "unused.parquet", options)
+    grasp, widths, how = draw_grasps(obj, task)
+    width = float(np.max(obj.mesh.extents)) if max_width is None else max_width
+    expected = plan_jaw_grasps(obj, max_width=width, torsion=0.003, friction=0.6, max_force=4.0, top=3, rounds=2,
+                               cone=cone or "paper", check=False, seed=11)
+    assert how == "planned" and grasp.batch_shape == (3,) and len(expected.grasps) == 3
+    np.testing.assert_array_equal(grasp.points, np.stack([p.grasp.points for p in expected.grasps]))
+    np.testing.assert_array_equal(widths, [p.jaw["width"] for p in expected.grasps])
+    assert np.all(grasp.torsion == 0.003) and np.all(grasp.friction == 0.6) and np.all(grasp.max_force == 4.0)
+
+
+@pytest.mark.parametrize("cone", [None, "single"])
+def test_planned_fingertip_rows_are_the_planners_top_grasps(cone):
+    """plan=True with fingertips: plan_grasps' top ``count`` grasps of ``fingers`` contacts, planned
+    with the options' friction, force, rounds and cone (the paper model by default) and the task's seed."""
+    from ellipgrasp.dataset.labelling import Task, draw_grasps
+    from ellipgrasp.dataset.options import DatasetOptions
+    from ellipgrasp.dataset.sources import ObjectSource
+    from ellipgrasp.mesh import plan_grasps, resolve_object
+
+    obj = resolve_object("box")
+    options = DatasetOptions(fingers=3, plan=True, plan_rounds=2, friction=0.6, max_force=4.0, cone=cone)
+    grasp, widths, how = draw_grasps(obj, Task(ObjectSource("box", "box"), 0, 0, 3, 13, "unused.parquet", options))
+    expected = plan_grasps(obj, fingers=3, top=3, rounds=2, friction=0.6, max_force=4.0, cone=cone or "paper",
+                           check=False, seed=13)
+    assert how == "planned" and widths is None and len(expected.grasps) == 3
+    np.testing.assert_array_equal(grasp.points, np.stack([p.grasp.points for p in expected.grasps]))
+    assert np.all(grasp.friction == 0.6) and np.all(grasp.max_force == 4.0)
