@@ -1,5 +1,5 @@
-"""Data-set helpers at their edges: the summary's object limit, a batch of one planned grasp, and
-folders of another run that hold only some of a data set's files."""
+"""Data-set helpers at their edges: the summary's object limit, a batch of one planned grasp, folders
+of another run that hold only some of a data set's files, a task that raises, and planned rows."""
 
 import os
 
@@ -8,10 +8,15 @@ import pytest
 
 pytest.importorskip("pyarrow")
 
+import ellipgrasp.dataset.engine as engine  # noqa: E402
 from ellipgrasp import Grasp  # noqa: E402
-from ellipgrasp.dataset.labelling import _stacked  # noqa: E402
+from ellipgrasp.dataset.labelling import Task, _stacked, draw_grasps  # noqa: E402
+from ellipgrasp.dataset.options import DatasetOptions  # noqa: E402
 from ellipgrasp.dataset.reading import format_summary  # noqa: E402
 from ellipgrasp.dataset.resume import prepare_folder  # noqa: E402
+from ellipgrasp.dataset.sources import ObjectSource  # noqa: E402
+from ellipgrasp.mesh import plan_grasps, resolve_object  # noqa: E402
+from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps  # noqa: E402
 
 STATS = {"rows": 2, "force_closure_share": 0.5, "quality_q10": 0.1, "quality_q50": 0.2, "quality_q90": 0.3}
 
@@ -103,11 +108,6 @@ def test_urdf_roll_and_pitch_turn_about_the_fixed_axes(tmp_path, rpy, extents):
 def test_a_task_that_raises_is_recorded_as_an_error_with_its_place(tmp_path, monkeypatch):
     """What the Dask engine runs on a worker: run_task's result as it is, or, where it raises
     anything (a bug), the task's record with status "error" and the exception's type and text."""
-    import ellipgrasp.dataset.engine as engine
-    from ellipgrasp.dataset.labelling import Task
-    from ellipgrasp.dataset.options import DatasetOptions
-    from ellipgrasp.dataset.sources import ObjectSource
-
     task = Task(ObjectSource("shelf/mug", "/data/mug.obj"), 2, 40, 20, 7, str(tmp_path / "objects" / "mug.2.parquet"),
                 DatasetOptions())
 
@@ -127,12 +127,6 @@ def test_planned_parallel_jaw_rows_are_the_jaw_planners_top_grasps(max_width, co
     """plan=True with the parallel gripper: the jaw planner's top ``count`` grasps and their widths,
     planned with the options' pads, friction, force, rounds and cone (the paper model by default),
     the task's seed, and an opening of max_width (None: the object's largest extent)."""
-    from ellipgrasp.dataset.labelling import Task, draw_grasps
-    from ellipgrasp.dataset.options import DatasetOptions
-    from ellipgrasp.dataset.sources import ObjectSource
-    from ellipgrasp.mesh import resolve_object
-    from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps
-
     obj = resolve_object("capsule")
     options = DatasetOptions(gripper="parallel", plan=True, plan_rounds=2, friction=0.6, max_force=4.0, torsion=0.003,
                              max_width=max_width, cone=cone)
@@ -151,11 +145,6 @@ def test_planned_parallel_jaw_rows_are_the_jaw_planners_top_grasps(max_width, co
 def test_planned_fingertip_rows_are_the_planners_top_grasps(cone):
     """plan=True with fingertips: plan_grasps' top ``count`` grasps of ``fingers`` contacts, planned
     with the options' friction, force, rounds and cone (the paper model by default) and the task's seed."""
-    from ellipgrasp.dataset.labelling import Task, draw_grasps
-    from ellipgrasp.dataset.options import DatasetOptions
-    from ellipgrasp.dataset.sources import ObjectSource
-    from ellipgrasp.mesh import plan_grasps, resolve_object
-
     obj = resolve_object("box")
     options = DatasetOptions(fingers=3, plan=True, plan_rounds=2, friction=0.6, max_force=4.0, cone=cone)
     grasp, widths, how = draw_grasps(obj, Task(ObjectSource("box", "box"), 0, 0, 3, 13, "unused.parquet", options))

@@ -103,7 +103,8 @@ def test_the_numpy_reference_never_calls_the_compiled_weights(monkeypatch):
     for early in (False, True):
         slow = evaluate(g, cone="single", weights="optimal", kernel="numpy", early_rejection=early)
         np.testing.assert_array_equal(slow.force_closure, expected.force_closure)
-    np.testing.assert_array_equal(evaluate(g, cone="single", weights="optimal", kernel="numpy").quality, expected.quality)
+        if not early:
+            np.testing.assert_array_equal(slow.quality, expected.quality)
 
 
 @pytest.mark.parametrize("weights", ["uniform", "optimal"])
