@@ -1,5 +1,6 @@
 """Data-set helpers at their edges: the summary's object limit, a batch of one planned grasp, folders
-of another run that hold only some of a data set's files, a task that raises, and planned rows."""
+of another run that hold only some of a data set's files, a task that raises, planned and sampled
+rows, and the ``also`` subsample over chunks."""
 
 import os
 
@@ -9,13 +10,14 @@ import pytest
 pytest.importorskip("pyarrow")
 
 import ellipgrasp.dataset.engine as engine  # noqa: E402
-from ellipgrasp import Grasp  # noqa: E402
-from ellipgrasp.dataset.labelling import Task, _stacked, draw_grasps  # noqa: E402
+import ellipgrasp.dataset.labelling as labelling  # noqa: E402
+from ellipgrasp import Grasp, evaluate  # noqa: E402
+from ellipgrasp.dataset.labelling import Task, _also_values, _stacked, draw_grasps  # noqa: E402
 from ellipgrasp.dataset.options import DatasetOptions  # noqa: E402
 from ellipgrasp.dataset.reading import format_summary  # noqa: E402
 from ellipgrasp.dataset.resume import prepare_folder  # noqa: E402
 from ellipgrasp.dataset.sources import ObjectSource  # noqa: E402
-from ellipgrasp.mesh import plan_grasps, resolve_object  # noqa: E402
+from ellipgrasp.mesh import antipodal_grasps, parallel_jaw_grasps, plan_grasps, resolve_object, surface_grasps  # noqa: E402
 from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps  # noqa: E402
 
 STATS = {"rows": 2, "force_closure_share": 0.5, "quality_q10": 0.1, "quality_q50": 0.2, "quality_q90": 0.3}
@@ -153,3 +155,73 @@ def test_planned_fingertip_rows_are_the_planners_top_grasps(cone):
     assert how == "planned" and widths is None and len(expected.grasps) == 3
     np.testing.assert_array_equal(grasp.points, np.stack([p.grasp.points for p in expected.grasps]))
     assert np.all(grasp.friction == 0.6) and np.all(grasp.max_force == 4.0)
+
+
+def test_a_planner_that_finds_nothing_is_a_whole_message(monkeypatch):
+    """plan=True and no grasp found: a ValueError naming the object and the rounds."""
+    monkeypatch.setattr(labelling, "plan_grasps", lambda obj, **given: type("Empty", (), {"grasps": []})())
+    task = Task(ObjectSource("box", "box"), 0, 0, 3, 13, "unused.parquet", DatasetOptions(plan=True, plan_rounds=2))
+    with pytest.raises(ValueError) as raised:
+        draw_grasps(resolve_object("box"), task)
+    assert str(raised.value) == "the planner found no grasp of box (trimesh.creation) in 2 rounds."
+
+
+@pytest.mark.parametrize("sampler, other", [("antipodal", surface_grasps), ("surface", antipodal_grasps)])
+def test_sampled_fingertip_rows_come_from_the_chosen_sampler(sampler, other):
+    """plan=False with fingertips: the named sampler's grasps with the options' friction and force
+    bounds and the task's seed (the other sampler gives other points)."""
+    obj = resolve_object("box")
+    options = DatasetOptions(fingers=3, sampler=sampler, friction=0.6, max_force=4.0, min_force=0.5)
+    grasp, widths, how = draw_grasps(obj, Task(ObjectSource("box", "box"), 0, 0, 5, 17, "unused.parquet", options))
+    chosen = {"antipodal": antipodal_grasps, "surface": surface_grasps}[sampler]
+    assert how == "sampled" and widths is None and grasp.batch_shape == (5,)
+    np.testing.assert_array_equal(grasp.points, chosen(obj, 3, 5, 0.6, 4.0, 0.5, 17).points)
+    assert not np.array_equal(grasp.points, other(obj, 3, 5, 0.6, 4.0, 0.5, 17).points)
+    assert np.all(grasp.min_force == 0.5) and np.all(grasp.max_force == 4.0) and np.all(grasp.friction == 0.6)
+
+
+def test_sampled_parallel_jaw_rows_carry_the_options_pads_and_min_force():
+    """plan=False with the parallel gripper: parallel_jaw_grasps' jaws for the task's seed and the
+    options' opening, friction, force and pads, with the options' min_force on every pad."""
+    obj = resolve_object("capsule")
+    options = DatasetOptions(gripper="parallel", friction=0.6, max_force=4.0, min_force=0.5, torsion=0.003, max_width=0.3)
+    grasp, widths, how = draw_grasps(obj, Task(ObjectSource("capsule", "capsule"), 0, 0, 4, 19, "unused.parquet", options))
+    jaws = parallel_jaw_grasps(obj, 4, 0.3, friction=0.6, max_force=4.0, torsion=0.003, seed=19)
+    assert how == "sampled" and grasp.batch_shape == (4,)
+    np.testing.assert_array_equal(grasp.points, jaws.grasp.points)
+    np.testing.assert_array_equal(widths, jaws.width)
+    assert np.all(grasp.torsion == 0.003) and np.all(grasp.min_force == 0.5) and np.all(grasp.max_force == 4.0)
+
+
+def _also_rows(grasp, options, first, count):
+    """{row: (force closure, quality)} of the ``also`` polyhedral columns of a task of rows first..first+count-1."""
+    task = Task(ObjectSource("box", "box"), 0, first, count, 0, "unused.parquet", options)
+    out = _also_values(grasp[first:first + count], task)
+    if not out:
+        return {}
+    return {first + k: (fc, q) for k, (fc, q) in enumerate(zip(out["polyhedral_force_closure"], out["polyhedral_quality"]))
+            if q is not None}
+
+
+@pytest.mark.parametrize("share, rows", [(0.25, 3), (0.05, 1)])
+def test_also_rows_are_the_same_whatever_the_chunks(share, rows):
+    """ceil(share * per_object) rows (at least one) carry the polyhedral values, the same rows whether
+    the object is one task or twelve tasks of one row, with the values evaluate gives them."""
+    grasp = surface_grasps(resolve_object("box"), 3, 12, 0.5, 5.0, 0.0, 1)
+    options = DatasetOptions(per_object=12, also=("polyhedral",), also_share=share, seed=3)
+    whole = _also_rows(grasp, options, 0, 12)
+    split = {}
+    for first in range(12):
+        split.update(_also_rows(grasp, options, first, 1))
+    assert len(whole) == rows and split == whole
+    picked = sorted(whole)
+    reference = evaluate(grasp[np.array(picked)], "polyhedral")
+    assert [whole[k][1] for k in picked] == reference.quality.tolist()
+    assert [whole[k][0] for k in picked] == reference.force_closure.tolist()
+
+
+def test_planned_also_share_is_of_the_planned_rows():
+    """With plan the share is of the rows kept (not of per_object): 1 of 4 rows, at least one."""
+    grasp = surface_grasps(resolve_object("box"), 3, 4, 0.5, 5.0, 0.0, 1)
+    options = DatasetOptions(per_object=1000, plan=True, also=("polyhedral",), also_share=0.001, seed=3)
+    assert len(_also_rows(grasp, options, 0, 4)) == 1
