@@ -90,6 +90,22 @@ def test_same_id_from_two_folders_is_made_unique(tmp_path):
     assert [o.object_id for o in objects] == ["set/m", "set/m~2"]
 
 
+def test_relative_folders_and_hidden_files_give_data_sets_that_read_back(tmp_path, monkeypatch):
+    """Sources "." and ".." are named by their folders (not "./" or "../" ids), and a file whose name
+    starts with a dot gets a partition that is not a hidden file: the data set reads back whole."""
+    (tmp_path / "set" / "inner").mkdir(parents=True)
+    trimesh.creation.box(extents=(0.04, 0.05, 0.06)).export(tmp_path / "set" / "cube.obj")
+    trimesh.creation.box(extents=(0.03, 0.05, 0.07)).export(tmp_path / "set" / "inner" / ".brick.obj")
+    monkeypatch.chdir(tmp_path / "set" / "inner")
+    assert [o.object_id for o in ds.expand_sources([".."])] == ["set/cube", "set/inner/.brick"]
+    objects = ds.expand_sources([".", ".brick.obj"])
+    assert [o.object_id for o in objects] == ["inner/.brick"]  # the same file once
+    assert ds.ObjectSource(".brick", ".brick.obj").partition == "_brick.parquet"
+    ds.build_dataset(["..", ".brick.obj"], str(tmp_path / "out"), workers=0, show=False, per_object=3)
+    ds.build_dataset([".brick.obj"], str(tmp_path / "hidden"), workers=0, show=False, per_object=3)
+    assert ds.read(str(tmp_path / "out")).num_rows == 6 and ds.read(str(tmp_path / "hidden")).num_rows == 3
+
+
 @pytest.mark.parametrize("make, message", [
     (lambda p: str(p / "missing.obj"), "does not exist"),
     (lambda p: (p / "empty").mkdir() or str(p / "empty"), "folder without mesh or URDF files"),

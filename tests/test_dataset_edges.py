@@ -3,6 +3,7 @@ of another run that hold only some of a data set's files, a task that raises, pl
 rows, and the ``also`` subsample over chunks."""
 
 import os
+import time
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from ellipgrasp.dataset.labelling import Task, _also_values, _stacked, draw_gras
 from ellipgrasp.dataset.options import DatasetOptions  # noqa: E402
 from ellipgrasp.dataset.reading import format_summary  # noqa: E402
 from ellipgrasp.dataset.resume import prepare_folder  # noqa: E402
+from ellipgrasp.dataset.schema import grasp_table  # noqa: E402
 from ellipgrasp.dataset.sources import ObjectSource  # noqa: E402
 from ellipgrasp.mesh import antipodal_grasps, parallel_jaw_grasps, plan_grasps, resolve_object, surface_grasps  # noqa: E402
 from ellipgrasp.mesh.jaw_planning import plan_jaw_grasps  # noqa: E402
@@ -225,3 +227,115 @@ def test_planned_also_share_is_of_the_planned_rows():
     grasp = surface_grasps(resolve_object("box"), 3, 4, 0.5, 5.0, 0.0, 1)
     options = DatasetOptions(per_object=1000, plan=True, also=("polyhedral",), also_share=0.001, seed=3)
     assert len(_also_rows(grasp, options, 0, 4)) == 1
+
+
+def _open_box(tmp_path):
+    """An OBJ file of a 4 x 6 x 8 cm box with its top face left out (not watertight)."""
+    import trimesh
+
+    box = trimesh.creation.box((0.04, 0.06, 0.08))
+    keep = box.face_normals[:, 2] < 0.9
+    path = tmp_path / "open_box.obj"
+    trimesh.Trimesh(box.vertices, box.faces[keep], process=False).export(path)
+    return str(path)
+
+
+def test_a_task_writes_its_summary_and_a_zstd_file_with_the_pads_torsion(tmp_path):
+    """run_task on a parallel-jaw task of an open box: the summary names the source, lists the
+    watertightness warning once, and its seconds lie within the call; the file is zstd-compressed and
+    every row carries the options' pad torsion."""
+    import pyarrow.parquet as pq
+
+    source = _open_box(tmp_path)
+    options = DatasetOptions(gripper="parallel", torsion=0.003, max_width=0.1, per_object=6)
+    task = Task(ObjectSource("open_box", source), 0, 0, 6, 5, str(tmp_path / "open_box.parquet"), options)
+    before = time.perf_counter()
+    summary = labelling.run_task(task)
+    elapsed = time.perf_counter() - before
+    assert summary["status"] == "ok" and summary["source"] == source and summary["rows"] == 6
+    assert summary["warnings"] == ["open_box.obj is not watertight: using the centroid of its convex hull as the "
+                                   "reference point."]
+    assert 0.0 <= summary["seconds"] <= elapsed
+    file = pq.ParquetFile(task.path)
+    meta = file.metadata.row_group(0)
+    assert {meta.column(k).compression for k in range(meta.num_columns)} == {"ZSTD"}
+    table = file.read(columns=["torsion", "contact_type"]).to_pydict()
+    assert table["torsion"] == [0.003] * 6 and table["contact_type"] == ["soft"] * 6
+
+
+def test_a_task_of_an_unreadable_mesh_fails_with_its_source_and_seconds(tmp_path):
+    """An unreadable object file: status "failed" with the loader's message, the source and seconds
+    within the call; no file written."""
+    source = tmp_path / "broken.obj"
+    source.write_text("this is not a mesh\n")
+    task = Task(ObjectSource("broken", str(source)), 0, 0, 4, 5, str(tmp_path / "broken.parquet"), DatasetOptions())
+    before = time.perf_counter()
+    summary = labelling.run_task(task)
+    elapsed = time.perf_counter() - before
+    assert summary["status"] == "failed" and summary["source"] == str(source) and "broken.obj" in summary["error"]
+    assert 0.0 <= summary["seconds"] <= elapsed and not os.path.exists(task.path)
+
+
+@pytest.mark.parametrize("settings, expected", [
+    ({}, {}),
+    ({"preset": "accurate"}, {"preset": "accurate"}),
+    ({"cone": "single", "values": "dmin"}, {"cone": "single", "early_rejection": True}),
+])
+def test_the_ellipsoid_options_hand_on_preset_cone_and_early_rejection(settings, expected):
+    """The options given to evaluate: preset or cone when set, early rejection for values "dmin"."""
+    assert DatasetOptions(**settings).ellipsoid_options() == expected
+
+
+def test_a_table_with_columns_outside_the_schema_is_refused():
+    """Columns the schema does not have: a ValueError naming the first of them in sorted order."""
+    with pytest.raises(ValueError) as raised:
+        grasp_table({"zeta": 1, "quality": np.zeros(2), "alpha": 2}, 2)
+    assert str(raised.value) == "column 'alpha' is not in the data set's schema."
+
+
+class _Future:
+    """A finished task's stand-in for a Dask future: ``result`` calls ``outcome``."""
+
+    def __init__(self, key, outcome):
+        self.key, self.outcome, self.released = key, outcome, False
+
+    def result(self):
+        return self.outcome()
+
+    def release(self):
+        self.released = True
+
+
+class KilledWorker(Exception):
+    """What Dask raises for a task whose workers died."""
+
+
+def test_the_cluster_loop_records_each_result_and_a_task_whose_worker_died(monkeypatch):
+    """_run_dask maps _guarded over the tasks (not pure: every task runs), hands each result to
+    ``done`` as it completes, records a task whose future raises as "failed" with the exception, and
+    releases every future (no fake cluster: the loop only)."""
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(distributed, "as_completed", lambda futures: reversed(list(futures)))
+    monkeypatch.setattr(engine, "run_task", lambda task: {"status": "ok", "object_id": task.source.object_id})
+    tasks = [Task(ObjectSource(f"o{k}", f"/data/o{k}.obj"), k, 0, 2, k, f"/out/o{k}.parquet", DatasetOptions())
+             for k in range(3)]
+
+    class Client:
+        def map(self, function, given, pure=True):
+            self.pure = pure
+
+            def outcome(task):
+                if task.chunk == 1:
+                    raise KilledWorker("its workers died")
+                return function(task)
+
+            self.futures = [_Future(f"key{k}", lambda task=task: outcome(task)) for k, task in enumerate(given)]
+            return self.futures
+
+    client, results = Client(), []
+    engine._run_dask(tasks, client, results.append)
+    assert client.pure is False and all(future.released for future in client.futures)
+    assert results == [{"status": "ok", "object_id": "o2"},
+                       {"object_id": "o1", "source": "/data/o1.obj", "chunk": 1, "file": "o1.parquet", "status": "failed",
+                        "error": "KilledWorker: its workers died"},
+                       {"status": "ok", "object_id": "o0"}]

@@ -35,7 +35,8 @@ class ObjectSource:
 
     @property
     def partition(self) -> str:
-        return re.sub(r"[^A-Za-z0-9._-]", "_", self.object_id.replace("/", "__")) + ".parquet"
+        name = re.sub(r"[^A-Za-z0-9._-]", "_", self.object_id.replace("/", "__"))
+        return ("_" + name[1:] if name.startswith(".") else name) + ".parquet"  # no hidden file
 
 
 def object_seed(seed: int, object_id: str, chunk: int = 0) -> int:
@@ -55,7 +56,7 @@ def _folder_objects(folder: str) -> list[tuple[str, str]]:
         dirs.sort()
         found += [os.path.join(here, name) for name in sorted(files) if _is_object_file(name)]
     used = {mesh for path in found if path.lower().endswith(".urdf") for mesh in referenced_meshes(path)}
-    base = os.path.basename(os.path.normpath(folder)) or "objects"
+    base = os.path.basename(os.path.abspath(folder)) or "objects"  # "." and ".." by their own names
     return [(f"{base}/{os.path.splitext(os.path.relpath(path, folder))[0]}".replace(os.sep, "/"), path)
             for path in found if os.path.abspath(path) not in used]
 
