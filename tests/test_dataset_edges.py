@@ -339,3 +339,18 @@ def test_the_cluster_loop_records_each_result_and_a_task_whose_worker_died(monke
                        {"object_id": "o1", "source": "/data/o1.obj", "chunk": 1, "file": "o1.parquet", "status": "failed",
                         "error": "KilledWorker: its workers died"},
                        {"status": "ok", "object_id": "o0"}]
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="reads Linux's /proc")
+def test_peak_memory_is_the_processes_high_water_mark_in_mib():
+    """The peak resident memory in MiB to 0.1 (a float), as Linux's VmHWM (KiB) in /proc/self/status
+    says to 2 % (getrusage and /proc count the high-water mark a little differently: 0.1 % here)."""
+    def high_water_kib():
+        with open("/proc/self/status") as status:
+            return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+
+    before = high_water_kib()
+    peak = engine.peak_memory_mib()
+    after = high_water_kib()
+    assert 0.98 * before / 1024 <= peak <= 1.02 * after / 1024
+    assert isinstance(peak, float) and peak == round(peak, 1)
