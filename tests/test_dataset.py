@@ -115,8 +115,34 @@ def test_relative_folders_and_hidden_files_give_data_sets_that_read_back(tmp_pat
 def test_bad_sources_are_named(tmp_path, make, message):
     with pytest.raises(ValueError, match=message):
         ds.expand_sources([make(tmp_path)])
-    with pytest.raises(ValueError, match="^sources must be a non-empty list"):
+    with pytest.raises(ValueError) as raised:
         ds.expand_sources([])
+    assert str(raised.value) == "sources must be a non-empty list of mesh or URDF files, folders, globs or built-in names."
+
+
+def test_bad_sources_have_whole_messages(tmp_path):
+    """The messages list the extensions and built-in names, comma-separated."""
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "x.txt").write_text("x")
+    extensions = ".obj, .stl, .ply, .glb, .gltf, .off, .urdf"
+    for source, message in (
+            (tmp_path / "empty", f"source {str(tmp_path / 'empty')!r} is a folder without mesh or URDF files ({extensions})."),
+            (tmp_path / "x.txt",
+             f"source {str(tmp_path / 'x.txt')!r} is not a mesh or URDF file (expected one of {extensions})."),
+            ("blob", "source 'blob' does not exist (expected a mesh or URDF file, a folder, a glob or one of bunny, "
+                     "box, capsule, cylinder, icosphere, cone, torus).")):
+        with pytest.raises(ValueError) as raised:
+            ds.expand_sources([str(source)])
+        assert str(raised.value) == message
+
+
+def test_double_star_globs_reach_any_depth_and_a_file_counts_once_however_spelled(tmp_path, monkeypatch):
+    """``**`` matches folders at any depth (recursive glob); one file given by two spellings of its
+    path is one object."""
+    root = _objects_folder(tmp_path)
+    assert [o.object_id for o in ds.expand_sources([str(root / "**" / "*.ply")])] == ["can"]
+    monkeypatch.chdir(root / "b")
+    assert [o.path for o in ds.expand_sources(["ball.stl", "./ball.stl", str(root / "b" / "ball.stl")])] == ["ball.stl"]
 
 
 def test_object_seeds_depend_on_the_run_seed_the_id_and_the_chunk_only():

@@ -2,6 +2,7 @@
 of another run that hold only some of a data set's files, a task that raises, planned and sampled
 rows, and the ``also`` subsample over chunks."""
 
+import json
 import os
 import time
 
@@ -354,3 +355,39 @@ def test_peak_memory_is_the_processes_high_water_mark_in_mib():
     after = high_water_kib()
     assert 0.98 * before / 1024 <= peak <= 1.02 * after / 1024
     assert isinstance(peak, float) and peak == round(peak, 1)
+
+
+def test_out_that_is_a_file_is_refused_with_the_whole_message(tmp_path):
+    out = tmp_path / "set"
+    out.write_text("x")
+    with pytest.raises(ValueError) as raised:
+        prepare_folder(str(out), {"sources": []}, overwrite=False)
+    assert str(raised.value) == f"out must be a folder for the data set; {str(out)!r} is a file."
+
+
+@pytest.mark.parametrize("other_files", [[], ["objects/notes.txt"]])
+def test_a_folder_without_a_data_set_is_used_as_it_is(tmp_path, other_files):
+    """An existing folder holding no data set (nothing, or only files that are not Parquet) is
+    taken: a new run (False), its record written, other files left alone."""
+    out = tmp_path / "set"
+    (out / "objects").mkdir(parents=True)
+    for name in other_files:
+        (out / name).write_text("x")
+    record = {"schema_version": 3, "sources": ["box"], "options": {"seed": 0}}
+    assert prepare_folder(str(out), record, overwrite=False) is False
+    with open(out / "run.json", encoding="utf-8") as handle:
+        assert json.load(handle) == record
+    assert sorted(os.listdir(out / "objects")) == [name.split("/")[1] for name in other_files]
+
+
+@pytest.mark.parametrize("left", ["manifest.json", "objects/a.parquet"])
+def test_a_data_set_without_its_run_record_is_refused(tmp_path, left):
+    """A manifest or a Parquet file in objects/ is a data set even without run.json: refused unless
+    overwrite (it cannot be told to be of the same settings)."""
+    out = tmp_path / "set"
+    (out / "objects").mkdir(parents=True)
+    (out / left).write_text("x")
+    record = {"schema_version": 3, "sources": ["box"], "options": {"seed": 0}}
+    with pytest.raises(ValueError, match=r"holds a data set made with other settings \(its run.json is unreadable\)"):
+        prepare_folder(str(out), record, overwrite=False)
+    assert prepare_folder(str(out), record, overwrite=True) is False and not os.path.exists(out / left)

@@ -38,6 +38,7 @@ def test_an_object_within_one_chunk_or_planned_is_one_task(settings):
     object's rows in a file named by the id alone."""
     tasks = make_tasks([BOX], DatasetOptions(seed=5, **settings), "/out")
     assert _layout(tasks) == [(0, 0, settings["per_object"], object_seed(5, "shelf/box", 0), "shelf__box.parquet")]
+    assert tasks[0].seed == object_seed(5, "shelf/box")  # an object's seed is its chunk 0's
 
 
 @pytest.fixture(scope="module")
