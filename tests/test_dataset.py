@@ -120,6 +120,25 @@ def test_bad_sources_are_named(tmp_path, make, message):
     assert str(raised.value) == "sources must be a non-empty list of mesh or URDF files, folders, globs or built-in names."
 
 
+def test_ids_whose_files_would_collide_are_made_unique(tmp_path):
+    """Ids that differ only in case, or in characters a file name cannot keep, would share a Parquet
+    file (on a case-insensitive file system): the later one gets ``~2``, keeping its own path."""
+    folder = tmp_path / "set"
+    folder.mkdir()
+    for name in ("M.obj", "a b.obj", "a_b.obj", "m.obj"):
+        trimesh.creation.box().export(folder / name)
+    objects = ds.expand_sources([str(folder)])
+    assert [(o.object_id, os.path.basename(o.path)) for o in objects] == [
+        ("set/M", "M.obj"), ("set/a b", "a b.obj"), ("set/a_b~2", "a_b.obj"), ("set/m~2", "m.obj")]
+    assert len({o.partition.lower() for o in objects}) == 4
+
+
+def test_a_file_given_before_its_folder_leaves_the_folders_other_files(tmp_path):
+    root = _objects_folder(tmp_path)
+    objects = ds.expand_sources([str(root / "b" / "ball.stl"), str(root / "b")])
+    assert [o.object_id for o in objects] == ["ball", "b/deep/can"]
+
+
 def test_bad_sources_have_whole_messages(tmp_path):
     """The messages list the extensions and built-in names, comma-separated."""
     (tmp_path / "empty").mkdir()

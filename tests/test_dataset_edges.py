@@ -4,6 +4,7 @@ rows, and the ``also`` subsample over chunks."""
 
 import json
 import os
+import re
 import time
 
 import numpy as np
@@ -391,3 +392,46 @@ def test_a_data_set_without_its_run_record_is_refused(tmp_path, left):
     with pytest.raises(ValueError, match=r"holds a data set made with other settings \(its run.json is unreadable\)"):
         prepare_folder(str(out), record, overwrite=False)
     assert prepare_folder(str(out), record, overwrite=True) is False and not os.path.exists(out / left)
+
+
+def test_build_dataset_shows_progress_and_keeps_another_runs_folder_by_default(tmp_path, capsys):
+    """By default the progress is drawn (on stderr) and a folder of other settings is refused, not
+    overwritten; show=False draws nothing."""
+    out = str(tmp_path / "set")
+    engine.build_dataset(["box"], out, workers=0, per_object=2, seed=1)
+    assert "tasks" in capsys.readouterr().err
+    with pytest.raises(ValueError, match=r"other settings \(option seed 1 \(now 2\)\)"):
+        engine.build_dataset(["box"], out, workers=0, per_object=2, seed=2, show=False)
+    engine.build_dataset(["box"], out, workers=0, per_object=2, seed=1, show=False)  # the same settings: resumed
+    assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("workers", [True, "2", -1, 1.5])
+def test_workers_must_be_a_whole_number_of_processes(tmp_path, workers):
+    with pytest.raises(ValueError) as raised:
+        engine.build_dataset(["box"], str(tmp_path / "set"), workers=workers, show=False)
+    assert str(raised.value) == f"workers must be an integer >= 0 (0: this process); got {workers!r}."
+
+
+def _last_line(err):
+    """The progress bar's final state: the last redraw before its newline."""
+    return err.rstrip("\n").split("\r")[-1].rstrip()
+
+
+def test_the_progress_bar_counts_tasks_failures_grasps_and_resumed_tasks(tmp_path, capsys):
+    """The bar ends full at tasks done / tasks with the failures and a grasp rate; a rerun with
+    every task done before says so."""
+    broken = tmp_path / "broken.obj"
+    broken.write_text("this is not a mesh\n")
+    out = str(tmp_path / "set")
+    engine.build_dataset(["box", str(broken)], out, workers=0, per_object=200)
+    assert re.fullmatch(r"tasks \[#{30}\] 2/2 1 failed, [1-9][\d,]* grasps/s \d+\.\d s", _last_line(capsys.readouterr().err))
+    engine.build_dataset(["box", "cylinder"], str(tmp_path / "two"), workers=0, per_object=2, show=False)
+    engine.build_dataset(["box", "cylinder"], str(tmp_path / "two"), workers=0, per_object=2)
+    assert re.fullmatch(r"tasks \[#{30}\] 2/2 \(2 done before\) \d+\.\d s", _last_line(capsys.readouterr().err))
+
+
+def test_workers_with_a_scheduler_is_refused_with_the_whole_message(tmp_path):
+    with pytest.raises(ValueError) as raised:
+        engine.build_dataset(["box"], str(tmp_path / "set"), workers=2, scheduler="tcp://localhost:8786", show=False)
+    assert str(raised.value) == "workers is an option of the embedded cluster; an existing scheduler has its own workers."
