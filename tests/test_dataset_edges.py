@@ -2,6 +2,7 @@
 of another run that hold only some of a data set's files, a task that raises, planned and sampled
 rows, and the ``also`` subsample over chunks."""
 
+import contextlib
 import json
 import os
 import re
@@ -424,8 +425,8 @@ def test_the_progress_bar_counts_tasks_failures_grasps_and_resumed_tasks(tmp_pat
     broken = tmp_path / "broken.obj"
     broken.write_text("this is not a mesh\n")
     out = str(tmp_path / "set")
-    engine.build_dataset(["box", str(broken)], out, workers=0, per_object=200)
-    assert re.fullmatch(r"tasks \[#{30}\] 2/2 1 failed, [1-9][\d,]* grasps/s \d+\.\d s", _last_line(capsys.readouterr().err))
+    engine.build_dataset(["box", str(broken), "cylinder"], out, workers=0, per_object=200)
+    assert re.fullmatch(r"tasks \[#{30}\] 3/3 1 failed, [1-9][\d,]* grasps/s \d+\.\d s", _last_line(capsys.readouterr().err))
     engine.build_dataset(["box", "cylinder"], str(tmp_path / "two"), workers=0, per_object=2, show=False)
     engine.build_dataset(["box", "cylinder"], str(tmp_path / "two"), workers=0, per_object=2)
     assert re.fullmatch(r"tasks \[#{30}\] 2/2 \(2 done before\) \d+\.\d s", _last_line(capsys.readouterr().err))
@@ -435,3 +436,39 @@ def test_workers_with_a_scheduler_is_refused_with_the_whole_message(tmp_path):
     with pytest.raises(ValueError) as raised:
         engine.build_dataset(["box"], str(tmp_path / "set"), workers=2, scheduler="tcp://localhost:8786", show=False)
     assert str(raised.value) == "workers is an option of the embedded cluster; an existing scheduler has its own workers."
+
+
+def test_with_workers_the_tasks_go_to_the_cluster_and_a_full_resume_starts_none(tmp_path, monkeypatch):
+    """workers=2: the cluster of (workers, scheduler) gets every task (a stand-in client that runs
+    them here), and the manifest records its engine and each worker's peak memory, by address; a
+    rerun with every task done starts no cluster and records this process."""
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(distributed, "as_completed", lambda futures: list(futures))
+    opened = []
+
+    class Client:
+        def map(self, function, tasks, pure=True):
+            return [_Future(f"key{k}", lambda task=task: function(task)) for k, task in enumerate(tasks)]
+
+        def run(self, function):
+            assert function is engine.peak_memory_mib
+            return {"tcp://w2": 2.5, "tcp://w1": 1.5}
+
+    @contextlib.contextmanager
+    def cluster(workers, scheduler):
+        opened.append((workers, scheduler))
+        yield Client(), {"engine": "dask", "workers": workers}
+
+    monkeypatch.setattr(engine, "dask_client", cluster)
+    out = str(tmp_path / "set")
+    made = engine.build_dataset(["box", "cylinder"], out, workers=2, per_object=3, show=False)
+    assert opened == [(2, None)] and made["totals"]["rows"] == 6
+    assert {key: value for key, value in made["engine"].items() if key != "client_peak_memory_mib"} == {
+        "engine": "dask", "workers": 2, "worker_peak_memory_mib": {"tcp://w1": 1.5, "tcp://w2": 2.5}, "resumed_tasks": 0}
+    assert list(made["engine"]["worker_peak_memory_mib"]) == ["tcp://w1", "tcp://w2"]
+    again = engine.build_dataset(["box", "cylinder"], out, workers=2, per_object=3, show=False)
+    assert opened == [(2, None)] and again["totals"]["rows"] == 6
+    assert {key: value for key, value in again["engine"].items() if key != "client_peak_memory_mib"} == {
+        "engine": "this process", "workers": 0, "resumed_tasks": 2}
+    engine.build_dataset(["box"], str(tmp_path / "other"), scheduler="tcp://localhost:8786", per_object=2, show=False)
+    assert opened[-1] == (None, "tcp://localhost:8786")
