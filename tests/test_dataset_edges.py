@@ -17,6 +17,7 @@ import ellipgrasp.dataset.engine as engine  # noqa: E402
 import ellipgrasp.dataset.labelling as labelling  # noqa: E402
 from ellipgrasp import Grasp, evaluate  # noqa: E402
 from ellipgrasp.dataset.labelling import Task, _also_values, _stacked, draw_grasps  # noqa: E402
+from ellipgrasp.dataset.manifest import read_manifest  # noqa: E402
 from ellipgrasp.dataset.options import DatasetOptions  # noqa: E402
 from ellipgrasp.dataset.reading import format_summary  # noqa: E402
 from ellipgrasp.dataset.resume import prepare_folder  # noqa: E402
@@ -472,3 +473,29 @@ def test_with_workers_the_tasks_go_to_the_cluster_and_a_full_resume_starts_none(
         "engine": "this process", "workers": 0, "resumed_tasks": 2}
     engine.build_dataset(["box"], str(tmp_path / "other"), scheduler="tcp://localhost:8786", per_object=2, show=False)
     assert opened[-1] == (None, "tcp://localhost:8786")
+
+
+def test_tasks_that_raise_are_listed_then_raised_after_the_manifest(tmp_path, monkeypatch):
+    """Two tasks that raise (a bug, not bad input): the manifest is written with both as status
+    "error", then a RuntimeError names how many and the first; the manifest's seconds and this
+    process's peak memory are recorded."""
+    real = engine.run_task
+
+    def run_task(task):
+        if task.source.object_id in ("box", "cone"):
+            raise RuntimeError(f"boom {task.source.object_id}")
+        return real(task)
+
+    monkeypatch.setattr(engine, "run_task", run_task)
+    out = str(tmp_path / "set")
+    before = time.perf_counter()
+    with pytest.raises(RuntimeError) as raised:
+        engine.build_dataset(["box", "cylinder", "cone"], out, workers=0, per_object=2, show=False)
+    elapsed = time.perf_counter() - before
+    assert str(raised.value) == "2 tasks failed with an error (a bug; listed in the manifest): box: RuntimeError: boom box"
+    manifest = read_manifest(out)
+    assert [(o["object_id"], o["status"]) for o in manifest["objects"]] == [("box", "error"), ("cylinder", "ok"),
+                                                                           ("cone", "error")]
+    assert manifest["objects"][2]["error"] == "RuntimeError: boom cone"
+    assert 0.0 <= manifest["seconds"] <= elapsed
+    assert manifest["engine"]["client_peak_memory_mib"] == pytest.approx(engine.peak_memory_mib(), rel=0.5)
