@@ -1,7 +1,9 @@
 """A data set's manifest from its tasks' summaries: per object its files in chunk order, rows,
-force-closure count, first failure and seconds; the totals, versions, sources and columns."""
+force-closure count, first failure and seconds; the totals, versions, sources and columns; and
+reading one back, with the messages for a folder or file that is not a data set's."""
 
 import datetime
+import os
 from importlib import metadata
 from pathlib import Path
 
@@ -10,7 +12,8 @@ import pytest
 pytest.importorskip("pyarrow")
 
 import ellipgrasp  # noqa: E402
-from ellipgrasp.dataset.manifest import build_manifest  # noqa: E402
+import ellipgrasp.dataset.manifest as manifest_module  # noqa: E402
+from ellipgrasp.dataset.manifest import build_manifest, read_manifest  # noqa: E402
 from ellipgrasp.dataset.options import DatasetOptions  # noqa: E402
 from ellipgrasp.dataset.schema import COLUMNS  # noqa: E402
 from ellipgrasp.dataset.sources import ObjectSource  # noqa: E402
@@ -76,3 +79,61 @@ def _installed(name):
         return metadata.version(name)
     except metadata.PackageNotFoundError:
         return None
+
+
+def _folder(tmp_path, manifest=None, run=False):
+    """A folder with ``manifest.json`` holding ``manifest`` (text) and maybe a run.json."""
+    folder = tmp_path / "set"
+    folder.mkdir()
+    if manifest is not None:
+        (folder / "manifest.json").write_text(manifest, encoding="utf-8")
+    if run:
+        (folder / "run.json").write_text("{}")
+    return str(folder)
+
+
+@pytest.mark.parametrize("run, tail", [(False, "."), (True, " (its run did not finish: rerun the same command to "
+                                                           "complete it).")])
+def test_a_folder_without_a_manifest_says_whether_its_run_was_stopped(tmp_path, monkeypatch, run, tail):
+    monkeypatch.chdir(tmp_path)  # a run.json here must not count
+    folder = _folder(tmp_path, run=run)
+    with pytest.raises(ValueError) as raised:
+        read_manifest(folder)
+    assert str(raised.value) == f"dataset must be a folder made by 'ellipgrasp dataset'; {folder!r} has no manifest.json{tail}"
+
+
+GOOD = '{"format": "ellipgrasp dataset", "schema_version": "1", "objects": [{"object_id": "a", "files": []}]}'
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[1, 2]", "dataset manifest {path!r} is not an ellipgrasp data set's manifest."),
+    ('{"format": "other"}', "dataset manifest {path!r} is not an ellipgrasp data set's manifest."),
+    ('{"format": "ellipgrasp dataset", "schema_version": "0"}',
+     "dataset {folder!r} has schema version '0'; this ellipgrasp reads version 1."),
+    ('{"format": "ellipgrasp dataset", "schema_version": "1"}', "dataset manifest {path!r} has no valid 'objects' list."),
+    ('{"format": "ellipgrasp dataset", "schema_version": "1", "objects": [{"files": "a.parquet"}]}',
+     "dataset manifest {path!r} has no valid 'objects' list."),
+    ('{"format": "ellipgrasp dataset", "schema_version": "1", "objects": [["a.parquet"]]}',
+     "dataset manifest {path!r} has no valid 'objects' list."),
+], ids=["list", "format", "schema", "no-objects", "files-not-a-list", "entry-not-a-dict"])
+def test_a_manifest_that_is_not_a_data_sets_is_named(tmp_path, text, message):
+    folder = _folder(tmp_path, text)
+    with pytest.raises(ValueError) as raised:
+        read_manifest(folder)
+    assert str(raised.value) == message.format(path=os.path.join(folder, "manifest.json"), folder=folder)
+
+
+def test_a_manifest_is_read_up_to_its_size_cap_and_must_be_json(tmp_path, monkeypatch):
+    folder = _folder(tmp_path, GOOD)
+    path = os.path.join(folder, "manifest.json")
+    monkeypatch.setattr(manifest_module, "MAX_MANIFEST_BYTES", len(GOOD))
+    assert read_manifest(folder)["objects"] == [{"object_id": "a", "files": []}]
+    monkeypatch.setattr(manifest_module, "MAX_MANIFEST_BYTES", len(GOOD) - 1)
+    with pytest.raises(ValueError) as raised:
+        read_manifest(folder)
+    assert str(raised.value) == f"dataset manifest {path!r} is over {len(GOOD) - 1:,} bytes."
+    with open(path, "w", encoding="utf-8") as handle:
+        handle.write("{not json")
+    with pytest.raises(ValueError) as raised:
+        read_manifest(folder)
+    assert str(raised.value).startswith(f"dataset manifest {path!r} is not JSON: ")

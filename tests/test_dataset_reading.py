@@ -28,7 +28,9 @@ def test_the_rows_read_as_a_table_a_pandas_frame_or_some_columns(made):
     good = str(made / "good")
     table = ds.read(good)
     assert table.num_rows == 6 and table.schema.names == SCHEMA.names
-    assert ds.read(good, to="pandas").shape == (6, len(SCHEMA.names))
+    pandas = pytest.importorskip("pandas")
+    frame = ds.read(good, to="pandas")
+    assert isinstance(frame, pandas.DataFrame) and list(frame.columns) == SCHEMA.names and len(frame) == 6
     assert ds.read(good, columns=["quality", "object_id"]).column_names == ["quality", "object_id"]
 
 
