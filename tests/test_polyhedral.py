@@ -385,3 +385,24 @@ def test_hull_points_are_counted_from_the_pyramid_vertices(grasp, V):
         checked_sides(grasp, sides, "linf")
     assert checked_sides(grasp, None, "l1") == 6
     assert checked_sides(grasp, None, "linf", hull=False) == 6
+
+
+def test_the_hull_limit_is_inclusive_and_holds_for_the_l1_hull_too():
+    """9-sided pyramids without a min force have 10 vertices: 6 contacts give exactly 10^6 L-inf hull
+    points (allowed), 7 give 10^7 (refused); the L1 hull's V m points reach the limit only with
+    thousands of contacts (360 sides: 361 vertices, 2,800 contacts: 1,010,800 points)."""
+    assert checked_sides(_ring(6), 9, "linf") == 9
+    with pytest.raises(ValueError, match=r"^sides: 7 contacts with 10 pyramid vertices each give 10,000,000 hull points"):
+        checked_sides(_ring(7), 9, "linf")
+    assert checked_sides(_ring(2770), 360, "l1") == 360  # 361 * 2770 = 999,970
+    with pytest.raises(ValueError, match=r"^sides: 2800 contacts with 361 pyramid vertices each give 1,010,800 hull points "
+                                         r"per grasp \(norm 'l1'\)"):
+        checked_sides(_ring(2800), 360, "l1")
+
+
+def test_wrench_vertices_default_to_six_sided_pyramids():
+    """Without ``sides``: 6 edge tops and the apex per hard contact without a min force."""
+    from ellipgrasp.methods.polyhedral import wrench_vertices
+
+    assert wrench_vertices(_ring(3)).shape == (3, 7, 6)
+    np.testing.assert_array_equal(wrench_vertices(_ring(3)), wrench_vertices(_ring(3), 6))
