@@ -426,7 +426,7 @@ def test_the_progress_bar_counts_tasks_failures_grasps_and_resumed_tasks(tmp_pat
     broken = tmp_path / "broken.obj"
     broken.write_text("this is not a mesh\n")
     out = str(tmp_path / "set")
-    engine.build_dataset(["box", str(broken), "cylinder"], out, workers=0, per_object=200)
+    engine.build_dataset(["box", "cylinder", str(broken)], out, workers=0, per_object=200)  # the failure last
     assert re.fullmatch(r"tasks \[#{30}\] 3/3 1 failed, [1-9][\d,]* grasps/s \d+\.\d s", _last_line(capsys.readouterr().err))
     engine.build_dataset(["box", "cylinder"], str(tmp_path / "two"), workers=0, per_object=2, show=False)
     engine.build_dataset(["box", "cylinder"], str(tmp_path / "two"), workers=0, per_object=2)
