@@ -1,4 +1,5 @@
-"""Hypothesis profiles, the outcome counts of the laws and the rng fixture (shared grasps: ellipgrasp.testing)."""
+"""Hypothesis profiles, the outcome counts of the laws, the rng fixture and an asymmetric object
+(shared grasps: ellipgrasp.testing)."""
 
 import collections
 import functools
@@ -69,3 +70,16 @@ def pytest_collection_modifyitems(items):
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+@pytest.fixture(scope="session")
+def lump():
+    """An object with no symmetry (the hull of 40 seeded points, about 12 cm across): a planner's
+    top list on it has no tied grasps, whose order the compiled kernels' last bits could swap
+    between calls (mirror images on a box or capsule)."""
+    import trimesh
+
+    from ellipgrasp.mesh import mesh_object
+
+    points = np.random.default_rng(3).normal(size=(40, 3)) * [0.02, 0.025, 0.03]
+    return mesh_object(trimesh.convex.convex_hull(points), "lump")

@@ -131,14 +131,15 @@ def test_a_task_that_raises_is_recorded_as_an_error_with_its_place(tmp_path, mon
 
 
 @pytest.mark.parametrize("max_width, cone", [(None, None), (0.3, "single")])
-def test_planned_parallel_jaw_rows_are_the_jaw_planners_top_grasps(max_width, cone):
+def test_planned_parallel_jaw_rows_are_the_jaw_planners_top_grasps(lump, max_width, cone):
     """plan=True with the parallel gripper: the jaw planner's top ``count`` grasps and their widths,
     planned with the options' pads, friction, force, rounds and cone (the paper model by default),
-    the task's seed, and an opening of max_width (None: the object's largest extent)."""
-    obj = resolve_object("capsule")
+    the task's seed, and an opening of max_width (None: the object's largest extent). An object
+    without symmetry: no tied grasps whose order could swap between the two plans."""
+    obj = lump
     options = DatasetOptions(gripper="parallel", plan=True, plan_rounds=2, friction=0.6, max_force=4.0, torsion=0.003,
                              max_width=max_width, cone=cone)
-    task = Task(ObjectSource("capsule", "capsule"), 0, 0, 3, 11, "unused.parquet", options)
+    task = Task(ObjectSource("lump", "lump"), 0, 0, 3, 11, "unused.parquet", options)
     grasp, widths, how = draw_grasps(obj, task)
     width = float(np.max(obj.mesh.extents)) if max_width is None else max_width
     expected = plan_jaw_grasps(obj, max_width=width, torsion=0.003, friction=0.6, max_force=4.0, top=3, rounds=2,
@@ -150,12 +151,13 @@ def test_planned_parallel_jaw_rows_are_the_jaw_planners_top_grasps(max_width, co
 
 
 @pytest.mark.parametrize("cone", [None, "single"])
-def test_planned_fingertip_rows_are_the_planners_top_grasps(cone):
+def test_planned_fingertip_rows_are_the_planners_top_grasps(lump, cone):
     """plan=True with fingertips: plan_grasps' top ``count`` grasps of ``fingers`` contacts, planned
-    with the options' friction, force, rounds and cone (the paper model by default) and the task's seed."""
-    obj = resolve_object("box")
+    with the options' friction, force, rounds and cone (the paper model by default) and the task's
+    seed (an object without symmetry, as above)."""
+    obj = lump
     options = DatasetOptions(fingers=3, plan=True, plan_rounds=2, friction=0.6, max_force=4.0, cone=cone)
-    grasp, widths, how = draw_grasps(obj, Task(ObjectSource("box", "box"), 0, 0, 3, 13, "unused.parquet", options))
+    grasp, widths, how = draw_grasps(obj, Task(ObjectSource("lump", "lump"), 0, 0, 3, 13, "unused.parquet", options))
     expected = plan_grasps(obj, fingers=3, top=3, rounds=2, friction=0.6, max_force=4.0, cone=cone or "paper",
                            check=False, seed=13)
     assert how == "planned" and widths is None and len(expected.grasps) == 3

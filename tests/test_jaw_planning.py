@@ -231,13 +231,14 @@ def test_a_plan_out_of_time_returns_the_best_of_its_first_batch():
     assert not np.allclose(first.grasps[0].grasp.points, other.grasps[0].grasp.points)
 
 
-def test_a_fixed_round_plan_is_the_same_for_the_same_seed():
+def test_a_fixed_round_plan_is_the_same_for_the_same_seed(lump):
     """Every random draw of a plan (the first batch, each round's fresh batch and children) comes from
-    its seed: two plans with one seed pick the same grasps, round after round."""
-    obj = resolve_object("capsule")
+    its seed: two plans with one seed pick the same grasps, round after round (on an object without
+    symmetry: mirror-image grasps tie, and the kernels' last bits may order a tie either way)."""
+    obj = lump
 
     def plan():
-        return plan_jaw_grasps(obj, max_width=0.2, rounds=4, batch=64, parents=2, children=2, top=8, check=False,
+        return plan_jaw_grasps(obj, max_width=0.15, rounds=4, batch=64, parents=2, children=2, top=8, check=False,
                                objective="dmin", seed=5)
 
     first, again = plan(), plan()
