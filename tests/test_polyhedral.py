@@ -406,3 +406,15 @@ def test_wrench_vertices_default_to_six_sided_pyramids():
 
     assert wrench_vertices(_ring(3)).shape == (3, 7, 6)
     np.testing.assert_array_equal(wrench_vertices(_ring(3)), wrench_vertices(_ring(3), 6))
+
+
+def test_circumscribed_soft_vertices_of_one_grasp_are_its_batch_row():
+    """An unbatched soft grasp's circumscribed prism: each of the 6 edge ends and the apex doubled
+    (+- friction e_tau), the same vertices as the grasp's row in a batch of one."""
+    from ellipgrasp.methods.polyhedral import wrench_vertices
+
+    one = _ring(3, contact="soft", torsion=0.01)
+    batch = Grasp(one.points[None], one.normals[None], 0.5, 2.0, contact="soft", torsion=0.01)
+    vertices = wrench_vertices(one, 6, circumscribed=True)
+    assert vertices.shape == (3, 14, 6)
+    np.testing.assert_array_equal(vertices, wrench_vertices(batch, 6, circumscribed=True)[0])
