@@ -52,29 +52,39 @@ class KilledWorker(Exception):
     """What Dask raises for a task whose workers died."""
 
 
+class _StandInClient:
+    """A Dask client's stand-in: each mapped task runs here when its result is asked for, except
+    that the tasks of the chunks in ``dies`` raise KilledWorker (their workers died); ``run`` gives
+    each worker's peak memory, by address."""
+
+    def __init__(self, dies=()):
+        self.dies, self.pure, self.futures = set(dies), None, []
+
+    def map(self, function, tasks, pure=True):
+        self.pure = pure
+        self.futures = [_Future(f"key{k}", lambda task=task: self._outcome(function, task)) for k, task in enumerate(tasks)]
+        return self.futures
+
+    def _outcome(self, function, task):
+        if task.chunk in self.dies:
+            raise KilledWorker("its workers died")
+        return function(task)
+
+    def run(self, function):
+        assert function is engine.peak_memory_mib
+        return {"tcp://w2": 2.5, "tcp://w1": 1.5}
+
+
 def test_the_cluster_loop_records_each_result_and_a_task_whose_worker_died(monkeypatch):
     """_run_dask maps _guarded over the tasks (not pure: every task runs), hands each result to
     ``done`` as it completes, records a task whose future raises as "failed" with the exception, and
-    releases every future (no fake cluster: the loop only)."""
+    releases every future (the loop only, with a stand-in client)."""
     distributed = pytest.importorskip("distributed")
     monkeypatch.setattr(distributed, "as_completed", lambda futures: reversed(list(futures)))
     monkeypatch.setattr(engine, "run_task", lambda task: {"status": "ok", "object_id": task.source.object_id})
     tasks = [Task(ObjectSource(f"o{k}", f"/data/o{k}.obj"), k, 0, 2, k, f"/out/o{k}.parquet", DatasetOptions())
              for k in range(3)]
-
-    class Client:
-        def map(self, function, given, pure=True):
-            self.pure = pure
-
-            def outcome(task):
-                if task.chunk == 1:
-                    raise KilledWorker("its workers died")
-                return function(task)
-
-            self.futures = [_Future(f"key{k}", lambda task=task: outcome(task)) for k, task in enumerate(given)]
-            return self.futures
-
-    client, results = Client(), []
+    client, results = _StandInClient(dies={1}), []
     engine._run_dask(tasks, client, results.append)
     assert client.pure is False and all(future.released for future in client.futures)
     assert results == [{"status": "ok", "object_id": "o2"},
@@ -149,18 +159,10 @@ def test_with_workers_the_tasks_go_to_the_cluster_and_a_full_resume_starts_none(
     monkeypatch.setattr(distributed, "as_completed", lambda futures: list(futures))
     opened = []
 
-    class Client:
-        def map(self, function, tasks, pure=True):
-            return [_Future(f"key{k}", lambda task=task: function(task)) for k, task in enumerate(tasks)]
-
-        def run(self, function):
-            assert function is engine.peak_memory_mib
-            return {"tcp://w2": 2.5, "tcp://w1": 1.5}
-
     @contextlib.contextmanager
     def cluster(workers, scheduler):
         opened.append((workers, scheduler))
-        yield Client(), {"engine": "dask", "workers": workers}
+        yield _StandInClient(), {"engine": "dask", "workers": workers}
 
     monkeypatch.setattr(engine, "dask_client", cluster)
     out = str(tmp_path / "set")

@@ -66,19 +66,12 @@ def test_the_manifest_names_the_run_its_totals_and_columns(manifest):
     assert created.utcoffset() == datetime.timedelta(0) and before <= created <= after
     assert made["versions"] == {"ellipgrasp": ellipgrasp.__version__, "numpy": metadata.version("numpy"),
                                 "numba": metadata.version("numba"), "pyarrow": metadata.version("pyarrow"),
-                                "distributed": _installed("distributed")}
+                                "distributed": manifest_module._version("distributed")}
     assert made["sources"] == ["/in", "box"] and made["engine"] == {"engine": "local"} and made["seconds"] == 1.235
     assert made["options"] == DatasetOptions(per_object=7).as_dict()
     assert made["totals"] == {"objects": 3, "ok": 2, "failed": 1, "rows": 9, "force_closure": 3}
     assert made["columns"] == [{"name": name, "type": str(kind), "description": text} for name, kind, text in COLUMNS]
     assert [entry["object_id"] for entry in made["objects"]] == ["a", "b", "c"]
-
-
-def _installed(name):
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return None
 
 
 def _folder(tmp_path, manifest=None, run=False):
