@@ -341,6 +341,7 @@ def main(argv: list[str] | None = None) -> int:
             run(patterns, args.minutes)
             save_record()
     text = report(results())
+    WORK.mkdir(parents=True, exist_ok=True)  # a new checkout has no build/ yet
     (WORK / "report.md").write_text(text)
     print(text)
     return 0

@@ -147,3 +147,18 @@ def test_exit_code_names_are_mutmuts():
         if code not in (None, 2):
             assert mutate._status(code) == name, code
     assert stats.status_by_exit_code[99] == "suspicious"
+
+
+def test_report_only_works_in_a_checkout_without_a_copy(tmp_path, monkeypatch, capsys):
+    """A new checkout has no build/: the report is printed from the record alone and written to the copy's
+    folder, made for it (one function, mutants 1 killed, 2 survived, 3 not run: kill rate 50 %)."""
+    mutate = _mutate_module()
+    record, notes = tmp_path / "results.tsv", tmp_path / "survivors.txt"
+    record.write_text("src/pkg/mod.py\tx_f\tabc\t1,0,\n", encoding="utf-8")
+    notes.write_text("", encoding="utf-8")
+    work = tmp_path / "build" / "mutation"
+    for name, value in [("RECORD", record), ("EXPLAINED", notes), ("WORK", work), ("ROOT", tmp_path)]:
+        monkeypatch.setattr(mutate, name, value)
+    assert mutate.main(["--report-only"]) == 0
+    assert "| all | 3 | 1 | 0 | 1 | 0 | 0 | 1 | 50.0 % | 50.0 % |" in capsys.readouterr().out
+    assert "- pkg.mod.x_f: 1 survived (2)" in (work / "report.md").read_text()
