@@ -368,7 +368,7 @@ def test_bunny_without_pybullet_says_which_extra(monkeypatch):
     import sys
     import types
 
-    from ellipgrasp.mesh import bunny_object
+    from ellipgrasp.mesh import bunny_object, resolve_object
 
     real_import = builtins.__import__
 
@@ -382,6 +382,8 @@ def test_bunny_without_pybullet_says_which_extra(monkeypatch):
     with pytest.raises(ValueError, match=r"^the Stanford bunny comes with the pybullet package, which is not "
                                          r"installed: pip install 'ellipgrasp\[paper\]'$"):
         bunny_object()
+    with pytest.raises(ValueError, match=r"^the Stanford bunny comes with the pybullet package"):
+        resolve_object("bunny")  # the name "bunny" goes to the bunny's loader, not the shape list's message
     monkeypatch.setattr(builtins, "__import__", real_import)
     monkeypatch.setitem(sys.modules, "pybullet_data", types.SimpleNamespace(getDataPath=lambda: "/nowhere"))
     with pytest.raises(ValueError, match=r"^the pybullet package has no bunny.obj at '/nowhere/bunny.obj'; "
@@ -392,9 +394,10 @@ def test_bunny_without_pybullet_says_which_extra(monkeypatch):
 def test_bunny_object_is_named():
     """The bunny's name says what it is and where it comes from."""
     pytest.importorskip("pybullet_data", reason="the paper extra (pybullet) provides the Stanford bunny")
-    from ellipgrasp.mesh import bunny_object
+    from ellipgrasp.mesh import bunny_object, resolve_object
 
     assert bunny_object().name == "Stanford bunny (pybullet_data/bunny.obj)"
+    assert resolve_object("bunny").name == "Stanford bunny (pybullet_data/bunny.obj)"
 
 
 def test_surface_normals_pick_the_nearest_face_and_break_ties_by_the_normal():

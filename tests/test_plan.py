@@ -172,9 +172,10 @@ def test_plan_cli_table_and_bad_mesh(tmp_path, capsys):
 
 
 def test_hull_depth_of_points_in_a_box_is_the_distance_to_the_nearest_face():
+    """Points inside a box, 9,000 of them: more than one chunk of 4,096 points."""
     obj = resolve_object("box")  # trimesh.creation.box: 0.06 x 0.04 x 0.1 at the origin
     half = obj.mesh.extents / 2.0
-    p = np.random.default_rng(0).uniform(-half, half, size=(500, 3))
+    p = np.random.default_rng(0).uniform(-half, half, size=(9000, 3))
     np.testing.assert_allclose(hull_depth(obj, p), np.min(half - np.abs(p), axis=1), atol=1e-12)
 
 

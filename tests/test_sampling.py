@@ -12,6 +12,7 @@ from ellipgrasp.mesh.sampling import (
     antipodal_pairs,
     embree_available,
     first_hits,
+    in_both_cones,
     surface_contacts,
     surface_grasps,
 )
@@ -328,3 +329,28 @@ def test_facet_grasps_defaults_seed_and_as_many_fingers_as_faces():
     assert not np.array_equal(facet_grasps(obj, 3, 5, seed=None).points, g.points)
     every = facet_grasps(obj, 12, 2)
     assert every.contact_count == 12 and all(len(np.unique(row, axis=0)) == 12 for row in every.points)
+
+
+def test_a_chord_on_the_cone_edge_is_in_both_cones():
+    """Friction 3/4: the cone's half-angle has cosine 1 / sqrt(1 + 9/16) = 4/5 exactly, and the chord
+    (4, 3, 0) makes exactly that with the normal (1, 0, 0): at most atan(friction), so inside; the
+    same with the second contact's normal on the edge; a chord (4, 3.001, 0) is outside."""
+    p1, p2 = np.zeros((1, 3)), np.array([[4.0, 3.0, 0.0]])
+    axis, edge = np.array([[1.0, 0.0, 0.0]]), np.array([[0.8, 0.6, 0.0]])
+    assert in_both_cones(p1, axis, p2, -edge, 0.75).tolist() == [True]  # on the first cone's edge
+    assert in_both_cones(p1, edge, p2, -axis, 0.75).tolist() == [True]  # on the second cone's edge
+    assert in_both_cones(p1, axis, np.array([[4.0, 3.001, 0.0]]), -edge, 0.75).tolist() == [False]
+    assert in_both_cones(p1, edge, np.array([[4.0, 3.001, 0.0]]), -axis, 0.75).tolist() == [False]
+
+
+def test_coincident_points_are_in_no_cone():
+    """Points at most 1e-12 x max(1, the largest coordinate of p1) apart count as one point (no
+    chord): 1e-12 apart at the origin, 1e-7 apart at 1e6; 1.5e-12 apart at the origin is a chord.
+    The normals point along the chord, so any chord would be inside; an empty batch gives (0,)."""
+    n1, n2 = np.array([[1.0, 0.0, 0.0]]), np.array([[-1.0, 0.0, 0.0]])
+    at = lambda x, gap: (np.array([[x, 0.0, 0.0]]), np.array([[x + gap, 0.0, 0.0]]))
+    for x, gap, expected in [(0.0, 1e-12, False), (0.0, 1.5e-12, True), (1e6, 1e-7, False), (1e6, 2e-6, True)]:
+        p1, p2 = at(x, gap)
+        assert in_both_cones(p1, n1, p2, n2, 0.5).tolist() == [expected], (x, gap)
+    empty = in_both_cones(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), 0.5)
+    assert empty.shape == (0,) and empty.dtype == bool
