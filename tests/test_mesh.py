@@ -96,10 +96,13 @@ def test_nan_vertices_and_degenerate_faces():
     faces = np.vstack([mesh.faces, [[0, 0, 8]]])
     obj = mesh_object(trimesh.Trimesh(vertices, faces, process=False), "box with a sliver")
     assert len(obj.mesh.faces) == 12 and obj.watertight
-    assert any("zero-area" in note for note in obj.notes)
+    assert obj.notes == ("Removed 1 zero-area faces.",)
     sheet = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]], process=False)
     with pytest.raises(ValueError, match="must enclose a volume"):
         mesh_object(sheet, "sheet")
+    lifted = trimesh.Trimesh(sheet.vertices + [0.3, -2.0, 5.0], sheet.faces, process=False)  # a plane off the origin
+    with pytest.raises(ValueError, match="must enclose a volume"):
+        mesh_object(lifted, "lifted sheet")
 
 
 def test_resolve_object_names_and_bad_names():
@@ -108,8 +111,11 @@ def test_resolve_object_names_and_bad_names():
     for name in SHAPES:
         obj = resolve_object(name)
         assert obj.watertight and obj.units == "metres"
-    with pytest.raises(ValueError, match="^mesh must be a mesh or URDF file, 'bunny' or one of"):
+    message = ("mesh must be a mesh or URDF file, 'bunny' or one of box, capsule, cylinder, icosphere, cone, torus; "
+               "got 'no-such-shape', which is none of them.")
+    with pytest.raises(ValueError) as raised:
         resolve_object("no-such-shape")
+    assert str(raised.value) == message
 
 
 BOX_OBJ = "".join(f"v {x} {y} {z}\n" for x in (0, 1) for y in (0, 1) for z in (0, 1)) + (
@@ -444,3 +450,28 @@ def test_surface_normal_ties_scale_with_the_mesh():
     found, distance, _ = surface_normals(obj, point, np.array([[-1.0, 0.0, 0.0]]))
     np.testing.assert_allclose(found, [[-1.0, 0.0, 0.0]], atol=1e-12)
     assert distance[0] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_guess_units_at_the_range_limits_and_at_zero():
+    """Up to 3 reads as metres (a zero extent too), over 3 up to 3000 as millimetres, over 3000 as neither."""
+    from ellipgrasp.mesh.objects import guess_units
+
+    unknown = "unknown (over 3,000: neither metres nor millimetres)"
+    cases = [(0.0, "metres"), (0.05, "metres"), (3.0, "metres"), (3.0000001, "millimetres"), (3000.0, "millimetres"),
+             (3000.001, unknown)]
+    assert [guess_units(extent) for extent, _ in cases] == [unit for _, unit in cases]
+
+
+def test_mesh_object_messages_name_the_mesh_or_say_mesh():
+    """Without a name a mesh is called "mesh"; one triangle (it has area) is refused as a sheet, a
+    triangle on a line as having no face with area."""
+    assert mesh_object(trimesh.creation.box()).name == "mesh"
+    triangle = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], process=False)
+    with pytest.raises(ValueError) as raised:
+        mesh_object(triangle)
+    assert str(raised.value) == ("mesh mesh must enclose a volume; its vertices lie in one plane (a sheet cannot be "
+                                 "grasped from one side).")
+    line = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], process=False)
+    with pytest.raises(ValueError) as raised:
+        mesh_object(line, "line")
+    assert str(raised.value) == "mesh line must have faces with area; all its faces are degenerate."

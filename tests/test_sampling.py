@@ -354,3 +354,19 @@ def test_coincident_points_are_in_no_cone():
         assert in_both_cones(p1, n1, p2, n2, 0.5).tolist() == [expected], (x, gap)
     empty = in_both_cones(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), 0.5)
     assert empty.shape == (0,) and empty.dtype == bool
+
+
+def test_a_vertex_normal_over_30_degrees_from_its_face_gives_way_to_the_faces_normal():
+    """One triangle (0,0,0), (1,0,0), (0,1,0) with outward normal +z and vertex normals tilted 29.5
+    degrees (kept), 30.5 degrees (a sharp edge: the face's normal instead) and 0: each point's inward
+    normal is minus the barycentric blend, (1 - x - y) t(29.5) + x z + y z, made unit."""
+    from types import SimpleNamespace
+
+    mesh = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], process=False)
+    tilted = lambda degrees: np.array([np.sin(np.radians(degrees)), 0.0, np.cos(np.radians(degrees))])
+    mesh.vertex_normals = np.array([tilted(29.5), tilted(-30.5), [0.0, 0.0, 1.0]])
+    points, normals = surface_contacts(SimpleNamespace(mesh=mesh), 50, np.random.default_rng(0))
+    x, y = points[:, :1], points[:, 1:2]
+    blend = (1 - x - y) * tilted(29.5) + (x + y) * np.array([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(normals, -blend / np.linalg.norm(blend, axis=1, keepdims=True), atol=1e-12)
+    np.testing.assert_array_equal(points[:, 2], 0.0)
