@@ -304,12 +304,15 @@ def test_a_folder_without_a_data_set_is_used_as_it_is(tmp_path, other_files):
 
 @pytest.mark.parametrize("left", ["manifest.json", "objects/a.parquet"])
 def test_a_data_set_without_its_run_record_is_refused(tmp_path, left):
-    """A manifest or a Parquet file in objects/ is a data set even without run.json: refused unless
-    overwrite (it cannot be told to be of the same settings)."""
+    """A manifest or a Parquet file in objects/ is a data set even without run.json: refused, saying
+    run.json is missing, unless overwrite (it cannot be told to be of the same settings)."""
     out = tmp_path / "set"
     (out / "objects").mkdir(parents=True)
     (out / left).write_text("x")
     record = {"schema_version": 3, "sources": ["box"], "options": {"seed": 0}}
-    with pytest.raises(ValueError, match=r"holds a data set made with other settings \(its run.json is unreadable\)"):
+    with pytest.raises(ValueError) as refused:
         prepare_folder(str(out), record, overwrite=False)
+    assert str(refused.value) == (f"out {str(out)!r} holds a data set without its run.json (a manifest or Parquet "
+                                  "files), so its settings are unknown and it cannot be resumed; overwrite it "
+                                  "(--overwrite).")
     assert prepare_folder(str(out), record, overwrite=True) is False and not os.path.exists(out / left)

@@ -475,3 +475,12 @@ def test_mesh_object_messages_name_the_mesh_or_say_mesh():
     with pytest.raises(ValueError) as raised:
         mesh_object(line, "line")
     assert str(raised.value) == "mesh line must have faces with area; all its faces are degenerate."
+
+
+@pytest.mark.parametrize("extents", [[1000.0, 1000.0, 1e-7], [1.0, 1e-3, 1e-10]])
+def test_a_box_thinner_than_a_billionth_of_its_length_is_a_sheet(extents):
+    """A box whose thickness is 1e-10 of its largest extent (a wide slab; a ribbon whose middle extent
+    is itself small) has its vertices in one plane to 1e-9 of its size: refused as a sheet."""
+    with pytest.raises(ValueError, match="must enclose a volume"):
+        mesh_object(trimesh.creation.box(extents=extents), "slab")
+    assert mesh_object(trimesh.creation.box(extents=[extents[0], extents[1], 1e-2 * extents[1]])).watertight

@@ -61,7 +61,8 @@ def _clear(out: str) -> None:
 
 def prepare_folder(out: str, record: dict[str, Any], overwrite: bool) -> bool:
     """Make ``out`` ready; True when it resumes a run of the same record. ValueError when it holds a
-    data set of other options or sources (unless ``overwrite``: then that one is removed first)."""
+    data set of other options or sources, or one without its run.json (unless ``overwrite``: then that
+    one is removed first)."""
     if os.path.exists(out) and not os.path.isdir(out):
         raise ValueError(f"out must be a folder for the data set; {out!r} is a file.")
     run, objects = os.path.join(out, RUN), os.path.join(out, OBJECTS)
@@ -70,6 +71,9 @@ def prepare_folder(out: str, record: dict[str, Any], overwrite: bool) -> bool:
     old = _read_run(run) if os.path.exists(run) else None
     resume = holds and old == record and not overwrite
     if holds and not resume:
+        if not overwrite and not os.path.exists(run):
+            raise ValueError(f"out {out!r} holds a data set without its run.json (a manifest or Parquet files), so "
+                             "its settings are unknown and it cannot be resumed; overwrite it (--overwrite).")
         if not overwrite:
             raise ValueError(f"out {out!r} holds a data set made with other settings ({_differences(old, record)}); "
                              "rerun with the same ones to resume it, or overwrite it (--overwrite).")
