@@ -1,10 +1,21 @@
 """Mesh helpers: reference point, torque scale, facet contacts, bad files."""
 
+import os
+
 import numpy as np
 import pytest
 import trimesh
 
+import ellipgrasp
 from ellipgrasp.mesh import demo_object, facet_grasps, load_mesh, mesh_object
+
+
+def points_at(warning, path: str) -> bool:
+    """Whether a warning names a line of the file ``path`` (under mutmut, whose trampolines sit between
+    the package's functions, the first frame outside the package is a trampoline: any file outside it)."""
+    if os.environ.get("MUTANT_UNDER_TEST") is not None:
+        return not warning.filename.startswith(os.path.dirname(ellipgrasp.__file__))
+    return warning.filename == path
 
 
 def test_sphere_torque_scale_and_center():
@@ -33,9 +44,14 @@ def test_non_watertight_mesh_warns_and_uses_hull_centroid():
     """An open mesh falls back to its hull centroid, with a warning."""
     mesh = trimesh.creation.box()
     mesh.update_faces(np.arange(len(mesh.faces) - 2))
-    with pytest.warns(UserWarning, match="not watertight"):
+    with pytest.warns(UserWarning, match="not watertight") as caught:
         obj = mesh_object(mesh, "open box")
     assert not obj.watertight
+    assert str(caught[0].message) == ("open box is not watertight: using the centroid of its convex hull as the "
+                                      "reference point.")
+    assert points_at(caught[0], __file__)  # the warning points at the caller's line
+    assert obj.notes == ("Not watertight: the reference point is the centroid of the convex hull, not the centre "
+                         "of mass.",)
 
 
 def test_unreadable_mesh_files_raise(tmp_path):
@@ -73,7 +89,7 @@ def test_inside_out_mesh_is_inverted_and_noted():
     assert mesh.volume < 0
     obj = mesh_object(mesh, "inverted box")
     assert obj.mesh.volume == pytest.approx(8.0)
-    assert any("inside out" in note for note in obj.notes)
+    assert obj.notes == ("The faces were wound inside out (negative volume); inverted so normals point outwards.",)
     g = facet_grasps(obj, 3, 10, seed=1)
     assert np.all(np.sum((obj.center - g.points) * g.normals, axis=-1) > 0)
 

@@ -3,7 +3,6 @@ L prism's two boxes, of a box for the hull of an open mesh), every field of the 
 its inputs, contacts moved onto the convex hull (a concave corner, the clip of rounded normals), the
 scene's fields, tolerances at their boundaries and the warnings and errors word for word."""
 
-import os
 import warnings
 import xml.etree.ElementTree as ET
 
@@ -13,21 +12,13 @@ import pytest
 pytest.importorskip("mujoco")
 
 import trimesh  # noqa: E402
-from test_mesh import L_BOXES, MOTION, l_prism, moved  # noqa: E402
+from test_mesh import L_BOXES, MOTION, l_prism, moved, points_at  # noqa: E402
 
 import ellipgrasp as eg  # noqa: E402
 from ellipgrasp.mesh import mesh_object, resolve_object  # noqa: E402
 from ellipgrasp.physics import build_scene  # noqa: E402
 from ellipgrasp.physics._mujoco import mujoco  # noqa: E402
 from ellipgrasp.physics.scene import FINGER_MASS, NOSLIP_ITERATIONS, _mass_properties, _on_faces, scene_xml  # noqa: E402
-
-
-def _points_at_this_file(warning) -> bool:
-    """Whether a warning names a line of this file (under mutmut, whose trampolines sit between the
-    package's functions, the first frame outside the package is a trampoline: not a package file)."""
-    if os.environ.get("MUTANT_UNDER_TEST") is not None:
-        return not warning.filename.startswith(os.path.dirname(eg.__file__))
-    return warning.filename == __file__
 
 
 def _box_inertia(mass, sides):
@@ -140,7 +131,7 @@ def test_an_open_mesh_takes_its_hull_mass_properties_with_a_warning_naming_the_c
         model = mujoco.MjModel.from_xml_string(scene_xml(obj, grasp, "ideal", 1e-3, 0.01, 500.0, 0.0))
     assert [str(w.message) for w in caught] == [
         "open box is not watertight: the physics model uses its convex hull's mass properties."]
-    assert _points_at_this_file(caught[0])
+    assert points_at(caught[0], __file__)
     mass = 500.0 * np.prod(sides)
     body = model.body("object").id
     assert model.body_mass[body] == pytest.approx(mass, rel=1e-10)
@@ -159,7 +150,7 @@ def test_the_open_mesh_warning_names_the_caller_of_build_scene():
     with pytest.warns(UserWarning) as caught:
         build_scene(obj, grasp)
     watertight = [w for w in caught if "not watertight" in str(w.message)]
-    assert len(watertight) == 1 and _points_at_this_file(watertight[0])
+    assert len(watertight) == 1 and points_at(watertight[0], __file__)
 
 
 def test_a_contact_in_a_concave_corner_moves_to_the_hull_face_bridging_it():
@@ -226,7 +217,7 @@ def test_a_scene_of_a_concave_object_is_relative_to_its_centre_and_warns():
     assert [str(w.message) for w in caught] == [
         "L is not convex: MuJoCo collides its convex hull (the contacts lie on it, so the fingertips touch them; "
         "the object's other concavities are filled)."]
-    assert _points_at_this_file(caught[0])
+    assert points_at(caught[0], __file__)
     center = _l_mass_properties(1.0)[1]
     R = MOTION[:3, :3]
     expected = (np.array([[3.0, 0.5, 0.25], [0.0, 1.5, 0.25]]) - center) @ R.T
