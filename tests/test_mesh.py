@@ -500,3 +500,34 @@ def test_a_box_thinner_than_a_billionth_of_its_length_is_a_sheet(extents):
     with pytest.raises(ValueError, match="must enclose a volume"):
         mesh_object(trimesh.creation.box(extents=extents), "slab")
     assert mesh_object(trimesh.creation.box(extents=[extents[0], extents[1], 1e-2 * extents[1]])).watertight
+
+
+def test_a_closed_mesh_of_zero_volume_is_refused():
+    """Two tetrahedra meeting at one vertex, the second the first's point reflection (wound the other
+    way): every edge has two faces (watertight), the signed volumes cancel, so the centre of mass is
+    infinite and no vertex lies a finite distance from it."""
+    tetra = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+                            process=False)
+    vertices = np.vstack([tetra.vertices, -tetra.vertices[1:]])
+    faces = np.vstack([tetra.faces, np.where(tetra.faces == 0, 0, tetra.faces + 3)])
+    eight = trimesh.Trimesh(vertices, faces, process=False)
+    assert eight.is_watertight and eight.volume == 0.0
+    with pytest.raises(ValueError) as raised, np.errstate(all="ignore"):
+        mesh_object(eight, "eight")
+    assert str(raised.value) == "mesh eight must have vertices away from its centre; got a degenerate mesh."
+
+
+def test_check_geometry_refuses_what_is_not_a_mesh_with_faces():
+    """Not a Trimesh, or a Trimesh without faces: one message; a bad mesh checked without a name is
+    called "mesh"."""
+    from ellipgrasp.mesh.objects import check_geometry
+
+    for bad in ["box.obj", None, trimesh.Trimesh()]:
+        with pytest.raises(ValueError) as raised:
+            check_geometry(bad)
+        assert str(raised.value) == "mesh must be a trimesh.Trimesh with at least one face."
+    box = trimesh.creation.box()
+    nan = trimesh.Trimesh(np.where(np.arange(8)[:, None] == 3, np.inf, box.vertices), box.faces, process=False)
+    with pytest.raises(ValueError) as raised:
+        check_geometry(nan)
+    assert str(raised.value) == "mesh mesh must have finite vertex coordinates; it has NaN or infinite ones."
