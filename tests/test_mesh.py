@@ -511,9 +511,10 @@ def test_a_closed_mesh_of_zero_volume_is_refused():
     vertices = np.vstack([tetra.vertices, -tetra.vertices[1:]])
     faces = np.vstack([tetra.faces, np.where(tetra.faces == 0, 0, tetra.faces + 3)])
     eight = trimesh.Trimesh(vertices, faces, process=False)
-    assert eight.is_watertight and eight.volume == 0.0
-    with pytest.raises(ValueError) as raised, np.errstate(all="ignore"):
-        mesh_object(eight, "eight")
+    with np.errstate(all="ignore"):  # trimesh divides by the zero volume
+        assert eight.is_watertight and eight.volume == 0.0
+        with pytest.raises(ValueError) as raised:
+            mesh_object(eight, "eight")
     assert str(raised.value) == "mesh eight must have vertices away from its centre; got a degenerate mesh."
 
 
@@ -531,3 +532,22 @@ def test_check_geometry_refuses_what_is_not_a_mesh_with_faces():
     with pytest.raises(ValueError) as raised:
         check_geometry(nan)
     assert str(raised.value) == "mesh mesh must have finite vertex coordinates; it has NaN or infinite ones."
+
+
+def test_check_geometry_limits_coordinates_and_face_indices():
+    """Coordinates of exactly MAX_COORDINATE (1e12) are allowed; a face index equal to the vertex count
+    (one past the last) is refused, as are faces without any vertices."""
+    from ellipgrasp.mesh.objects import MAX_COORDINATE, check_geometry
+
+    assert MAX_COORDINATE == 1e12
+    edge = trimesh.creation.box(extents=[2e12] * 3)
+    assert np.abs(edge.vertices).max() == 1e12
+    check_geometry(edge)
+    faces = edge.faces.copy()
+    faces[0, 0] = 8
+    for vertices, faces, message in [
+            (edge.vertices, faces, "mesh mesh must have faces that index its 8 vertices; got indices from 0 to 8."),
+            (np.zeros((0, 3)), [[0, 1, 2]], "mesh mesh must have faces that index its 0 vertices; got indices from 0 to 2.")]:
+        with pytest.raises(ValueError) as raised:
+            check_geometry(trimesh.Trimesh(vertices, faces, process=False))
+        assert str(raised.value) == message
