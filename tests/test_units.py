@@ -137,3 +137,40 @@ def test_batch_wide_scales_share_the_batchs_largest_force():
     np.testing.assert_array_equal(F, [128.0, 128.0])
     np.testing.assert_array_equal(L, [4.0, 0.25])
     np.testing.assert_array_equal(unit_scales(grasp)[0], [2.0, 128.0])
+
+
+@pytest.mark.parametrize("batch", [(), (2,)])
+def test_a_torque_arm_that_overflows_is_refused_without_a_numpy_warning(batch):
+    """Contacts r = 1.45 x 2^33 from the centre (the length scale L rounds up to 2^34) and torque_scale
+    1.7e308 / r: the torques stay within float64, but torque_scale x L (2.3e308) overflows to inf;
+    the bound's ValueError comes alone, no overflow RuntimeWarning before it."""
+    import warnings
+
+    r = 1.45 * 2.0**33
+    points = np.broadcast_to([[r, 0.0, 0.0], [-r, 0.0, 0.0]], batch + (2, 3))
+    normals = np.broadcast_to([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], batch + (2, 3))
+    grasp = Grasp(points, normals, 0.5, torque_scale=1.7e308 / r, center=np.zeros(3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError) as refused:
+            to_unit_free(grasp)
+    assert str(refused.value) == ("torque_scale times the largest contact distance from center must be <= 1e+100 "
+                                  "(squared in the wrench-space shapes); got inf.")
+
+
+def test_to_unit_free_measures_from_the_centre_and_keeps_per_grasp_forces_by_default():
+    """A batch of two grasps about centres (1, 2, 0) and (0, 0, 5): the normalised points are
+    (p - c) / L with L from p - c (4 and 0.25); the force scale is per grasp unless batch_wide."""
+    relative = np.array([[[3.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], [[0.1, 0.0, 0.0], [0.0, -0.2, 0.0]]])
+    centers = np.array([[1.0, 2.0, 0.0], [0.0, 0.0, 5.0]])
+    normals = np.array([[[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    grasp = Grasp(relative + centers[:, None, :], normals, 0.5, [[1.0, 2.0], [100.0, 3.0]], center=centers)
+    free, F = to_unit_free(grasp)
+    np.testing.assert_array_equal(F, [2.0, 128.0])
+    np.testing.assert_array_equal(free.points, relative / np.array([4.0, 0.25])[:, None, None])
+    np.testing.assert_array_equal(free.center, np.zeros((2, 3)))
+    wide, F_wide = to_unit_free(grasp, batch_wide=True)
+    np.testing.assert_array_equal(F_wide, [128.0, 128.0])
+    np.testing.assert_array_equal(wide.max_force, [[1.0 / 128, 2.0 / 128], [100.0 / 128, 3.0 / 128]])
+    empty = Grasp(np.zeros((0, 2, 3)), np.broadcast_to([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], (0, 2, 3)), 0.5)
+    assert [scale.shape for scale in unit_scales(empty, batch_wide=True)] == [(0,), (0,)]
