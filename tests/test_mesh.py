@@ -543,10 +543,10 @@ def test_check_geometry_limits_coordinates_and_face_indices():
     edge = trimesh.creation.box(extents=[2e12] * 3)
     assert np.abs(edge.vertices).max() == 1e12
     check_geometry(edge)
-    faces = edge.faces.copy()
-    faces[0, 0] = 8
+    past = edge.faces.copy()
+    past[0, 0] = 8
     for vertices, faces, message in [
-            (edge.vertices, faces, "mesh mesh must have faces that index its 8 vertices; got indices from 0 to 8."),
+            (edge.vertices, past, "mesh mesh must have faces that index its 8 vertices; got indices from 0 to 8."),
             (np.zeros((0, 3)), [[0, 1, 2]], "mesh mesh must have faces that index its 0 vertices; got indices from 0 to 2.")]:
         with pytest.raises(ValueError) as raised:
             check_geometry(trimesh.Trimesh(vertices, faces, process=False))
