@@ -6,7 +6,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from ellipgrasp._validate import require_positive_float
+from ellipgrasp._validate import as_float_array, broadcast_or_raise, require_choice, require_finite, require_positive_float
 
 
 @pytest.mark.parametrize("value, expected", [(2, 2.0), (0.5, 0.5), (np.float32(0.25), 0.25), (Fraction(3, 4), 0.75),
@@ -53,3 +53,66 @@ def test_integers_lie_between_their_bounds_both_included():
             require_int(value, "count", minimum, maximum)
     with pytest.raises(ValueError, match=r"^count must be an integer >= 1; got 0\.$"):
         require_int(0, "count")
+
+
+ARRAY_REFUSALS = [
+    (np.ma.masked_array([1.0]), "x must be a plain array of real numbers; got a masked array (use .filled())."),
+    (None, "x must be an array of real numbers; got None."),
+    ([1.0, [True]], "x must be an array of real numbers; got booleans."),
+    ((1, 2, np.bool_(False)), "x must be an array of real numbers; got booleans."),
+    ([[1.0, 2.0], [1.0]], "x must be a rectangular array of real numbers; got a ragged or invalid list."),
+    (np.array([1 + 1j]), "x must be an array of real numbers; got complex numbers."),
+    (np.array(["a"]), "x must be an array of real numbers; got strings."),
+    (np.array([b"a"]), "x must be an array of real numbers; got bytes."),
+    (np.array([np.datetime64("2026")]), "x must be an array of real numbers; got datetimes."),
+    (np.array([np.timedelta64(1, "s")]), "x must be an array of real numbers; got time deltas."),
+    (np.zeros(2, dtype=[("a", float)]), "x must be an array of real numbers; got raw records."),
+    (np.array([True]), "x must be an array of real numbers; got booleans."),
+    ([object()], "x must be an array of real numbers; got an element of type object."),
+    (np.array([2**70, True], dtype=object), "x must be an array of real numbers; got an element of type bool."),
+    ([10**400], "x must hold numbers that float64 can represent (|x| < 1.8e308); got an integer with 401 digits."),
+]
+
+
+@pytest.mark.parametrize("value, message", ARRAY_REFUSALS)
+def test_what_is_not_an_array_of_real_numbers_is_refused_by_kind(value, message):
+    with pytest.raises(ValueError) as refused:
+        as_float_array(value, "x")
+    assert str(refused.value) == message
+
+
+def test_real_numbers_of_every_kind_become_float64():
+    """Python ints beyond int64 (an object array), small integer dtypes, nested tuples; a long double
+    beyond float64 becomes inf without a numpy overflow warning (require_finite names it after)."""
+    import warnings
+
+    for value, expected in [([10**300, 2], [1e300, 2.0]), (np.array([3, -4], dtype=np.int8), [3.0, -4.0]),
+                            (((1, 2), (3, 4)), [[1.0, 2.0], [3.0, 4.0]]), (np.uint16(7), 7.0)]:
+        array = as_float_array(value, "x")
+        assert array.dtype == np.float64
+        np.testing.assert_array_equal(array, expected)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        huge = as_float_array(np.array([1e308], dtype=np.longdouble) * 10, "x")
+    assert huge.dtype == np.float64 and np.isinf(huge[0])
+    with pytest.raises(ValueError) as refused:
+        require_finite(huge, "x")
+    assert str(refused.value) == "x must be finite; got NaN or inf."
+    assert require_finite(np.array([1.0, -2.0]), "x").tolist() == [1.0, -2.0]
+
+
+def test_a_choice_is_one_of_the_listed_strings():
+    assert require_choice("b", "mode", iter(["a", "b"])) == "b"
+    for value in [3, "c", None, ["a"]]:
+        with pytest.raises(ValueError) as refused:
+            require_choice(value, "mode", ["a", "b"])
+        assert str(refused.value) == f"mode must be one of 'a' | 'b'; got {value!r}."
+
+
+def test_broadcasting_says_the_expected_form_and_both_shapes():
+    """A (3,) array broadcasts to (2, 3) (a read-only view of the same numbers); to (2, 4) it cannot."""
+    out = broadcast_or_raise(np.arange(3.0), (2, 3), "center", "shape")
+    assert out.shape == (2, 3) and out.tolist() == [[0.0, 1.0, 2.0]] * 2
+    with pytest.raises(ValueError) as refused:
+        broadcast_or_raise(np.arange(3.0), (2, 4), "center", "the batch shape")
+    assert str(refused.value) == "center must be broadcastable to the batch shape (2, 4); got (3,)."
