@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ellipgrasp import Grasp, evaluate, polyhedral_epsilon, polyhedral_force_closure
-from ellipgrasp.methods.polyhedral import checked_sides, hull_epsilon, l1_signed_distance, lp_force_closure
+from ellipgrasp.methods.polyhedral import checked_sides, hull_epsilon, l1_signed_distance, lp_force_closure, wrench_vertices
 from ellipgrasp.studies.paper import planar_study_grasp, switching_angle
 from ellipgrasp.testing import planar_pair, random_grasps, random_rotation
 
@@ -418,3 +418,20 @@ def test_circumscribed_soft_vertices_of_one_grasp_are_its_batch_row():
     vertices = wrench_vertices(one, 6, circumscribed=True)
     assert vertices.shape == (3, 14, 6)
     np.testing.assert_array_equal(vertices, wrench_vertices(batch, 6, circumscribed=True)[0])
+
+
+@pytest.mark.parametrize("min_force, count", [(0.0, 7 + 2), (0.5, 12 + 4)])
+def test_inscribed_soft_pyramids_hold_the_pure_twists_at_each_force_level(min_force, count):
+    """An inscribed soft pyramid adds, at each force level f (max_force, and min_force where > 0),
+    the two wrenches of a pure normal force with the largest twist, f [n, gamma ((p - c) x n +- torsion n)];
+    6 sides: 6 polygon vertices and the origin (min_force 0) or 6 at each level, plus 2 a level."""
+    p = np.array([[0.1, 0.0, 0.02], [-0.1, 0.01, 0.0], [0.0, 0.1, -0.03]])
+    n = -p / np.linalg.norm(p, axis=1, keepdims=True)
+    grasp = Grasp(p, n, 0.5, 4.0, min_force=min_force, torque_scale=3.0, contact="soft", torsion=0.02)
+    vertices = wrench_vertices(grasp, 6)
+    assert vertices.shape == (3, count, 6)
+    for force in [4.0] + ([min_force] if min_force else []):
+        for sign in (1.0, -1.0):
+            twist = np.concatenate([force * n, 3.0 * force * (np.cross(p, n) + sign * 0.02 * n)], axis=1)
+            for i in range(3):
+                assert np.min(np.linalg.norm(vertices[i] - twist[i], axis=1)) < 1e-12, (force, sign, i)
