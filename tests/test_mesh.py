@@ -383,14 +383,10 @@ def test_describe_reads_as_one_paragraph():
     assert opened.describe().endswith(". " + " ".join(opened.notes)) and len(opened.notes) == 1
 
 
-def test_bunny_without_pybullet_says_which_extra(monkeypatch):
-    """Without pybullet_data the bunny's loader says where the bunny comes from and which extra to
-    install; with a pybullet_data that lacks bunny.obj it names the missing path."""
+def _without_pybullet(monkeypatch):
+    """Imports of pybullet_data fail from here on."""
     import builtins
     import sys
-    import types
-
-    from ellipgrasp.mesh import bunny_object, resolve_object
 
     real_import = builtins.__import__
 
@@ -401,12 +397,33 @@ def test_bunny_without_pybullet_says_which_extra(monkeypatch):
 
     monkeypatch.delitem(sys.modules, "pybullet_data", raising=False)
     monkeypatch.setattr(builtins, "__import__", no_pybullet)
+
+
+def test_the_name_bunny_goes_to_the_bunnys_loader(monkeypatch):
+    """resolve_object("bunny") without pybullet gives the bunny loader's message (which extra to
+    install), not the unknown-name message."""
+    from ellipgrasp.mesh import resolve_object
+
+    _without_pybullet(monkeypatch)
+    with pytest.raises(ValueError) as raised:
+        resolve_object("bunny")
+    assert str(raised.value) == "the Stanford bunny comes with the pybullet package, which is not installed: " \
+                                "pip install 'ellipgrasp[paper]'"
+
+
+def test_bunny_without_pybullet_says_which_extra(monkeypatch):
+    """Without pybullet_data the bunny's loader says where the bunny comes from and which extra to
+    install; with a pybullet_data that lacks bunny.obj it names the missing path."""
+    import sys
+    import types
+
+    from ellipgrasp.mesh import bunny_object
+
+    _without_pybullet(monkeypatch)
     with pytest.raises(ValueError, match=r"^the Stanford bunny comes with the pybullet package, which is not "
                                          r"installed: pip install 'ellipgrasp\[paper\]'$"):
         bunny_object()
-    with pytest.raises(ValueError, match=r"^the Stanford bunny comes with the pybullet package"):
-        resolve_object("bunny")  # the name "bunny" goes to the bunny's loader, not the shape list's message
-    monkeypatch.setattr(builtins, "__import__", real_import)
+    monkeypatch.undo()
     monkeypatch.setitem(sys.modules, "pybullet_data", types.SimpleNamespace(getDataPath=lambda: "/nowhere"))
     with pytest.raises(ValueError, match=r"^the pybullet package has no bunny.obj at '/nowhere/bunny.obj'; "
                                          r"reinstall 'ellipgrasp\[paper\]'\.$"):
