@@ -271,3 +271,16 @@ def test_phi_scales_with_the_square_of_the_centre_and_the_weights_do_not_move(so
     np.testing.assert_allclose(scaled_phi, scale**2 * phi, rtol=1e-11)
     free = beta > 1e-3  # along weights in which phi is flat, beta agrees to about 1e-8 only
     np.testing.assert_allclose(scaled_beta[free], beta[free], rtol=1e-6)
+
+
+@pytest.mark.parametrize("batch", [(3,), (1, 3)])
+def test_a_singular_system_in_a_batch_takes_the_least_norm_answer_alone(batch):
+    """[[2, 1], [1, 3]] x = (1, 2) gives (1/5, 3/5); the singular [[1, 1], [1, 1]] x = (2, 2) gives the
+    least-norm (1, 1); [[4, 0], [0, 1]] x = (8, -1) gives (2, -1): each row as if solved alone."""
+    from ellipgrasp.methods._weights import solve_symmetric
+
+    S = np.array([[[2.0, 1.0], [1.0, 3.0]], [[1.0, 1.0], [1.0, 1.0]], [[4.0, 0.0], [0.0, 1.0]]]).reshape(batch + (2, 2))
+    c = np.array([[1.0, 2.0], [2.0, 2.0], [8.0, -1.0]]).reshape(batch + (2,))
+    x = solve_symmetric(S, c)
+    assert x.shape == batch + (2,)
+    np.testing.assert_allclose(x.reshape(3, 2), [[0.2, 0.6], [1.0, 1.0], [2.0, -1.0]], rtol=0, atol=1e-14)
