@@ -2,6 +2,7 @@
 
 import math
 import re
+import warnings
 from fractions import Fraction
 
 import numpy as np
@@ -144,8 +145,6 @@ def test_a_torque_arm_that_overflows_is_refused_without_a_numpy_warning(batch):
     """Contacts r = 1.45 x 2^33 from the centre (the length scale L rounds up to 2^34) and torque_scale
     1.7e308 / r: the torques stay within float64, but torque_scale x L (2.3e308) overflows to inf;
     the bound's ValueError comes alone, no overflow RuntimeWarning before it."""
-    import warnings
-
     r = 1.45 * 2.0**33
     points = np.broadcast_to([[r, 0.0, 0.0], [-r, 0.0, 0.0]], batch + (2, 3))
     normals = np.broadcast_to([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], batch + (2, 3))

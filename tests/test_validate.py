@@ -1,6 +1,7 @@
 """The argument checks every public entry point shares: what they accept, and their messages."""
 
 import re
+import warnings
 from fractions import Fraction
 
 import numpy as np
@@ -84,8 +85,6 @@ def test_what_is_not_an_array_of_real_numbers_is_refused_by_kind(value, message)
 def test_real_numbers_of_every_kind_become_float64():
     """Python ints beyond int64 (an object array), small integer dtypes, nested tuples; a long double
     beyond float64 becomes inf without a numpy overflow warning (require_finite names it after)."""
-    import warnings
-
     for value, expected in [([10**300, 2], [1e300, 2.0]), (np.array([3, -4], dtype=np.int8), [3.0, -4.0]),
                             (((1, 2), (3, 4)), [[1.0, 2.0], [3.0, 4.0]]), (np.uint16(7), 7.0)]:
         array = as_float_array(value, "x")
